@@ -1,0 +1,5 @@
+"""`python -m empirobot` runs the command line."""
+
+from empirobot.cli import app
+
+app(prog_name="empirobot")

@@ -1,0 +1,1 @@
+"""Control: empirical control (section 4), neuro-vision and geometric controllers."""

@@ -1,0 +1,1 @@
+"""The learning robot: the episode loop and the paper's experiments."""

@@ -1,0 +1,1 @@
+"""The robot: interfaces, kinematics, servo calibration, SSC-32 driver, camera."""

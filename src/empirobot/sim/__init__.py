@@ -1,0 +1,1 @@
+"""The simulated cell: scene, camera model and renderer, arm, physics-lite rules."""

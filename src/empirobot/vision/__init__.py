@@ -1,0 +1,1 @@
+"""Image pre-processing (paper section 2): grey, binary, blobs, features, patterns."""
