@@ -71,7 +71,7 @@ def test_failed_write_rolls_back(tmp_path: Path) -> None:
 def test_not_a_database(tmp_path: Path) -> None:
     bad = tmp_path / "bad.sqlite3"
     bad.write_bytes(b"this is not sqlite" * 100)
-    with pytest.raises(EmpirobotError, match="bad.sqlite3"):
+    with pytest.raises(EmpirobotError, match=r"bad\.sqlite3"):
         ExperienceStore(bad)
 
 
