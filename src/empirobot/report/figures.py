@@ -1,0 +1,109 @@
+"""Figures of the learning robot's report, as PNG bytes (matplotlib with the Agg backend,
+imported inside each function)."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+
+def image_png(image: np.ndarray) -> bytes:
+    """A BGR (H x W x 3) or grey/bool (H x W) image as PNG bytes (OpenCV encoder)."""
+    import cv2
+
+    img = np.asarray(image)
+    if img.dtype == bool:
+        img = img.astype(np.uint8) * 255
+    ok, buf = cv2.imencode(".png", img)
+    if not ok:
+        raise ValueError(f"cannot encode an image of shape {img.shape} and dtype {img.dtype}")
+    return buf.tobytes()
+
+
+def _fig_png(fig) -> bytes:  # fig: matplotlib.figure.Figure
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average of ``x`` over ``window`` samples (shorter at the start)."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return x
+    c = np.cumsum(np.insert(x, 0, 0.0))
+    n = np.arange(1, x.size + 1)
+    lo = np.maximum(n - window, 0)
+    return (c[n] - c[lo]) / (n - lo)
+
+
+def learning_curve_png(
+    success: np.ndarray, error_mm: np.ndarray, corrected: np.ndarray, window: int = 25
+) -> bytes:
+    """The learning curve of the autonomous episodes: assembly success, the share of
+    episodes that needed a correction, and the open-loop tool error (mm) of the output
+    rule 1 chose, each a moving average over ``window`` episodes, against the episode."""
+    from matplotlib.figure import Figure
+
+    ep = np.arange(1, len(success) + 1)
+    fig = Figure(figsize=(8, 3.6))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.plot(ep, 100 * moving_average(success, window), label="assembly success")
+    ax.plot(ep, 100 * moving_average(corrected, window), label="needed a correction")
+    ax.set_xlabel("autonomous episode")
+    ax.set_ylabel(f"% (moving average of {window})")
+    ax.set_ylim(-2, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="center right", fontsize=8)
+    ax2 = fig.add_subplot(1, 2, 2)
+    ax2.semilogy(ep, np.maximum(error_mm, 1e-3), ".", ms=3, alpha=0.4, label="episode")
+    ax2.semilogy(ep, moving_average(error_mm, window), label=f"mean of {window}")
+    ax2.set_xlabel("autonomous episode")
+    ax2.set_ylabel("open-loop grasp tool error, mm")
+    ax2.grid(alpha=0.3, which="both")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    return _fig_png(fig)
+
+
+def loss_curves_png(curves: dict[str, np.ndarray]) -> bytes:
+    """Training loss (mean squared error in scaled units) against iteration for each named
+    net, log scale: the modern form of the paper's Fig. 7."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 3.6))
+    ax = fig.add_subplot(1, 1, 1)
+    for name, curve in curves.items():
+        c = np.asarray(curve, dtype=float)
+        ax.semilogy(np.arange(1, c.size + 1), c, label=name)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("training loss (MSE, scaled)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _fig_png(fig)
+
+
+def templates_png(templates: dict[str, np.ndarray], max_per_part: int = 12) -> bytes:
+    """ART-1 templates (each n x 6400 bool, shown as 80 x 80) in a grid, a row per part:
+    the modern form of the paper's Fig. 4."""
+    from matplotlib.figure import Figure
+
+    rows = [(name, np.asarray(t, dtype=bool)[:max_per_part]) for name, t in templates.items()]
+    ncol = max(1, max(len(t) for _, t in rows))
+    fig = Figure(figsize=(1.3 * ncol + 0.6, 1.4 * len(rows)))
+    for r, (name, t) in enumerate(rows):
+        for c in range(ncol):
+            ax = fig.add_subplot(len(rows), ncol, r * ncol + c + 1)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c < len(t):
+                side = math.isqrt(t.shape[1])
+                ax.imshow(t[c].reshape(side, side), cmap="gray_r", interpolation="nearest")
+                ax.set_title(f"{name} #{c}", fontsize=8)
+            else:
+                ax.axis("off")
+    fig.tight_layout()
+    return _fig_png(fig)
