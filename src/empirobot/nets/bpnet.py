@@ -1,0 +1,846 @@
+"""Feedforward backprop networks: the paper's neural controller (section 4.2, SPEC section 5).
+
+`BPNet` maps image features (pixels, degrees) to joint angles (degrees). scikit-learn
+style: `__init__` only stores hyperparameters, `fit(X, Y)` returns self, learned state ends
+in `_`. Inputs are standardised and targets scaled inside `fit` (the scalers are fitted on
+the training data and saved with the model), so callers pass pixels and degrees.
+
+Two optimizers:
+
+- ``"delta"``: the generalised delta rule with momentum (Rumelhart, Hinton & Williams),
+  ``v <- momentum v - learning_rate dE/dw``, ``w <- w + v``; full batch (vectorised, one
+  update per epoch), ``"online"`` (one update per sample, shuffled each epoch) or mini
+  batches of an integer size.
+- ``"lm"``: Levenberg-Marquardt, a damped Gauss-Newton step ``(J'J + mu I) h = -J'r`` on the
+  exact Jacobian of the residuals (computed analytically), with Nielsen's damping update.
+  For small data sets it reaches far lower error than gradient descent; ``epochs`` is then
+  the maximum number of LM iterations.
+
+The objective, in scaled units, is ``E = 1/(2N) sum_n sum_k e_nk^2 + alpha/(2N) |W|^2``
+(weights only, not biases), ``e = net(x) - y``. ``loss_curve_`` records the mean squared
+error ``mean(e^2)`` over samples and outputs (scaled units) per epoch, before that epoch's
+update.
+
+Weights are kept in one flat vector; layer ``l`` is a view of shape ``(n_in + 1, n_out)``
+whose last row is the bias, so ``z = [a, 1] @ W``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from empirobot.errors import EmpirobotError
+
+MODEL_KIND = "bpnet"
+MODEL_VERSION = 1
+ACTIVATIONS = ("sigmoid", "tanh", "relu", "linear")
+OUTPUTS = ("linear", "sigmoid")
+OPTIMIZERS = ("delta", "lm")
+_SIGMOID_LO, _SIGMOID_HI = 0.1, 0.9  # sigmoid outputs: targets scaled into [0.1, 0.9]
+
+Callback = Callable[[int, float], bool | None]
+
+
+class NotFittedError(EmpirobotError):
+    """`predict` or `save` on a BPNet that was never fitted."""
+
+
+class TrainingDivergedError(EmpirobotError):
+    """Training produced a NaN/inf loss or exploding weights; the net kept its last good
+    weights."""
+
+
+# --------------------------------------------------------------------------- activations
+
+
+def _activate(name: str, z: np.ndarray, out: np.ndarray) -> None:
+    """out = f(z), in place; `out` may be a strided view."""
+    if name == "sigmoid":  # logistic 1/(1+exp(-z)), one ufunc call, no overflow
+        from scipy.special import expit
+
+        expit(z, out=out)
+    elif name == "tanh":
+        np.tanh(z, out=out)
+    elif name == "relu":
+        np.maximum(z, 0.0, out=out)
+    else:  # linear
+        if out is not z:
+            out[...] = z
+
+
+def _relu(z: np.ndarray, out: np.ndarray) -> np.ndarray:
+    return np.maximum(z, 0.0, out=out)
+
+
+def _copy(z: np.ndarray, out: np.ndarray) -> np.ndarray:
+    out[...] = z
+    return out
+
+
+def _ufunc_activation(name: str) -> Callable[..., np.ndarray]:
+    """f(z, out=...) for an activation name (the fast loops' form of `_activate`)."""
+    if name == "sigmoid":
+        from scipy.special import expit
+
+        return expit
+    if name == "tanh":
+        return np.tanh
+    if name == "relu":
+        return _relu
+    return _copy
+
+
+def _derivative(name: str, a: np.ndarray, out: np.ndarray) -> None:
+    """out = f'(z) expressed through the activation a = f(z)."""
+    if name == "sigmoid":
+        np.subtract(1.0, a, out=out)
+        out *= a
+    elif name == "tanh":
+        np.multiply(a, a, out=out)
+        np.subtract(1.0, out, out=out)
+    elif name == "relu":
+        np.sign(a, out=out)  # a >= 0, so sign is the step function
+    else:
+        out.fill(1.0)
+
+
+# --------------------------------------------------------------------------- the model
+
+
+class BPNet:
+    """A fully connected feedforward network trained by backprop or Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    layers : sizes (n_inputs, hidden..., n_outputs), e.g. (3, 10, 10, 4), the paper's net
+        for part A (Kx, Ky, theta -> th1..th4); (2, 10, 10, 4) for part B.
+    activation : hidden units, one of "sigmoid" (the paper's), "tanh", "relu", "linear".
+    output : "linear" (default) or "sigmoid" (targets scaled into [0.1, 0.9], the classic
+        form).
+    optimizer : "delta" (generalised delta rule with momentum) or "lm" (Levenberg-Marquardt).
+    learning_rate, momentum : the delta rule's eta and alpha.
+    epochs : passes over the data for "delta"; maximum iterations for "lm".
+    batch : "full" (one update per epoch), "online" (one per sample) or a mini-batch size.
+    tol : stop once the training MSE (scaled units) is <= tol.
+    alpha : L2 penalty on the weights (not biases).
+    scale : standardise inputs and scale targets inside (default True). With False the net
+        sees the raw numbers (used by hand-worked tests).
+    max_weight : |w| above this counts as divergence.
+    random_state : seed (int) or None; turned into np.random.default_rng inside `fit`.
+    """
+
+    def __init__(
+        self,
+        layers: Sequence[int] = (3, 10, 10, 4),
+        activation: str = "sigmoid",
+        output: str = "linear",
+        optimizer: str = "delta",
+        learning_rate: float = 0.2,
+        momentum: float = 0.9,
+        epochs: int = 20000,
+        batch: str | int = "full",
+        tol: float = 0.0,
+        alpha: float = 0.0,
+        scale: bool = True,
+        max_weight: float = 1e6,
+        random_state: int | None = None,
+    ) -> None:
+        self.layers = tuple(int(n) for n in layers)
+        self.activation = activation
+        self.output = output
+        self.optimizer = optimizer
+        self.learning_rate = learning_rate
+        self.momentum = momentum
+        self.epochs = epochs
+        self.batch = batch
+        self.tol = tol
+        self.alpha = alpha
+        self.scale = scale
+        self.max_weight = max_weight
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- parameters
+
+    def get_params(self) -> dict[str, Any]:
+        """The hyperparameters as a JSON-serialisable dict (for `BPNet(**params)`)."""
+        return {
+            "layers": list(self.layers),
+            "activation": self.activation,
+            "output": self.output,
+            "optimizer": self.optimizer,
+            "learning_rate": float(self.learning_rate),
+            "momentum": float(self.momentum),
+            "epochs": int(self.epochs),
+            "batch": self.batch,
+            "tol": float(self.tol),
+            "alpha": float(self.alpha),
+            "scale": bool(self.scale),
+            "max_weight": float(self.max_weight),
+            "random_state": self.random_state,
+        }
+
+    def _check_params(self) -> None:
+        if len(self.layers) < 2 or any(n < 1 for n in self.layers):
+            raise ValueError(f"layers must be >= 2 positive sizes, got {self.layers}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {self.activation!r}")
+        if self.output not in OUTPUTS:
+            raise ValueError(f"output must be one of {OUTPUTS}, got {self.output!r}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if not (isinstance(self.epochs, int | np.integer) and self.epochs >= 0):
+            raise ValueError(f"epochs must be an integer >= 0, got {self.epochs!r}")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"learning_rate must be > 0, got {self.learning_rate}")
+        if not (math.isfinite(self.momentum) and 0 <= self.momentum < 1):
+            raise ValueError(f"momentum must be in [0, 1), got {self.momentum}")
+        if not (math.isfinite(self.alpha) and self.alpha >= 0):
+            raise ValueError(f"alpha must be >= 0, got {self.alpha}")
+        if not (math.isfinite(self.tol) and self.tol >= 0):
+            raise ValueError(f"tol must be >= 0, got {self.tol}")
+        if self.batch not in ("full", "online") and not (
+            isinstance(self.batch, int | np.integer)
+            and not isinstance(self.batch, bool)
+            and self.batch >= 1
+        ):
+            raise ValueError(f"batch must be 'full', 'online' or an int >= 1, got {self.batch!r}")
+
+    # ----------------------------------------------------------------- layout
+
+    def _shapes(self) -> list[tuple[int, int]]:
+        return [(a + 1, b) for a, b in zip(self.layers[:-1], self.layers[1:], strict=True)]
+
+    def _views(self, flat: np.ndarray) -> list[np.ndarray]:
+        """Per-layer (n_in + 1, n_out) views into a flat parameter vector."""
+        views, off = [], 0
+        for r, c in self._shapes():
+            views.append(flat[off : off + r * c].reshape(r, c))
+            off += r * c
+        return views
+
+    @property
+    def n_params_(self) -> int:
+        """Number of weights and biases."""
+        return sum(r * c for r, c in self._shapes())
+
+    def _weight_mask(self) -> np.ndarray:
+        """1 for weights, 0 for biases (the L2 penalty's mask), flat."""
+        mask = np.ones(self.n_params_)
+        for v in self._views(mask):
+            v[-1] = 0.0
+        return mask
+
+    @property
+    def coefs_(self) -> list[np.ndarray]:
+        """Weight matrices, layer by layer, shape (n_in, n_out), in scaled units (views)."""
+        self._check_fitted()
+        return [w[:-1] for w in self._views(self.theta_)]
+
+    @property
+    def intercepts_(self) -> list[np.ndarray]:
+        """Bias vectors, layer by layer, shape (n_out,) (views)."""
+        self._check_fitted()
+        return [w[-1] for w in self._views(self.theta_)]
+
+    def set_weights(self, coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray]) -> BPNet:
+        """Set the weights (scaled units) by hand, e.g. before `fit(..., warm_start=True)`.
+
+        Scalers not yet fitted become the identity. Returns self.
+        """
+        self._check_params()
+        theta = np.zeros(self.n_params_)
+        for v, w, b, (r, c) in zip(
+            self._views(theta), coefs, intercepts, self._shapes(), strict=True
+        ):
+            w = np.asarray(w, dtype=float)
+            b = np.asarray(b, dtype=float)
+            if w.shape != (r - 1, c) or b.shape != (c,):
+                raise ValueError(
+                    f"layer weights must be {(r - 1, c)} and bias {(c,)}, got "
+                    f"{w.shape} and {b.shape}"
+                )
+            v[:-1] = w
+            v[-1] = b
+        self.theta_ = theta
+        if not hasattr(self, "x_scale_"):
+            self.x_offset_ = np.zeros(self.layers[0])
+            self.x_scale_ = np.ones(self.layers[0])
+            self.y_offset_ = np.zeros(self.layers[-1])
+            self.y_scale_ = np.ones(self.layers[-1])
+        if not hasattr(self, "loss_curve_"):
+            self.loss_curve_ = []
+            self.n_iter_ = 0
+        return self
+
+    def _init_theta(self, rng: np.random.Generator) -> np.ndarray:
+        """Glorot-uniform weights, bound sqrt(6 / (fan_in + fan_out)) (sqrt(2 / ...) into
+        sigmoid units, as scikit-learn does); zero biases."""
+        theta = np.zeros(self.n_params_)
+        for i, v in enumerate(self._views(theta)):
+            fan_in, fan_out = v.shape[0] - 1, v.shape[1]
+            hidden_act = self.activation if i < len(self.layers) - 2 else self.output
+            k = 2.0 if hidden_act == "sigmoid" else 6.0
+            bound = math.sqrt(k / (fan_in + fan_out))
+            v[:-1] = rng.uniform(-bound, bound, size=(fan_in, fan_out))
+        return theta
+
+    # ----------------------------------------------------------------- data checks
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "theta_"):
+            raise NotFittedError("this BPNet is not fitted yet: call fit(X, Y) or load a model")
+
+    def _check_X(self, X: Any, name: str = "X") -> np.ndarray:
+        try:
+            X = np.asarray(X, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be numeric: {exc}") from None
+        if X.ndim == 1:
+            X = X[:, None] if self.layers[0] == 1 else X[None, :]
+        if X.ndim != 2:
+            raise ValueError(f"{name} must be 2-D (n_samples, n_features), got shape {X.shape}")
+        if X.shape[1] != self.layers[0]:
+            raise ValueError(
+                f"{name} has {X.shape[1]} columns but the net has {self.layers[0]} inputs "
+                f"(layers={self.layers})"
+            )
+        if not np.isfinite(X).all():
+            bad = np.argwhere(~np.isfinite(X))[0]
+            raise ValueError(f"{name} has a NaN or inf value at row {bad[0]}, column {bad[1]}")
+        return X
+
+    def _check_Y(self, Y: Any, n: int) -> np.ndarray:
+        try:
+            Y = np.asarray(Y, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"Y must be numeric: {exc}") from None
+        if Y.ndim == 1:
+            Y = Y[:, None] if self.layers[-1] == 1 else Y[None, :]
+        if Y.ndim != 2 or Y.shape[1] != self.layers[-1]:
+            raise ValueError(
+                f"Y must have shape (n_samples, {self.layers[-1]}) for layers={self.layers}, "
+                f"got {Y.shape}"
+            )
+        if Y.shape[0] != n:
+            raise ValueError(f"X has {n} rows but Y has {Y.shape[0]}")
+        if not np.isfinite(Y).all():
+            bad = np.argwhere(~np.isfinite(Y))[0]
+            raise ValueError(f"Y has a NaN or inf value at row {bad[0]}, column {bad[1]}")
+        return Y
+
+    # ----------------------------------------------------------------- scaling
+
+    def _fit_scalers(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, ...]:
+        if not self.scale:
+            return (
+                np.zeros(X.shape[1]),
+                np.ones(X.shape[1]),
+                np.zeros(Y.shape[1]),
+                np.ones(Y.shape[1]),
+            )
+        x_off = X.mean(axis=0)
+        x_sc = X.std(axis=0)
+        x_sc[x_sc <= 1e-12 * np.maximum(1.0, np.abs(x_off))] = 1.0
+        if self.output == "sigmoid":
+            lo, hi = Y.min(axis=0), Y.max(axis=0)
+            span = hi - lo
+            span[span <= 1e-12 * np.maximum(1.0, np.abs(lo))] = 1.0
+            y_sc = span / (_SIGMOID_HI - _SIGMOID_LO)
+            y_off = lo - _SIGMOID_LO * y_sc
+        else:
+            y_off = Y.mean(axis=0)
+            y_sc = Y.std(axis=0)
+            y_sc[y_sc <= 1e-12 * np.maximum(1.0, np.abs(y_off))] = 1.0
+        return x_off, x_sc, y_off, y_sc
+
+    def _rescale_for_warm_start(self, scalers: tuple[np.ndarray, ...]) -> None:
+        """Re-fit the scalers on new data without changing the function the net computes.
+
+        Inputs: x_old = (x - m)/s = (x_new s' + m' - m)/s, so W1 <- diag(s'/s) W1 and
+        b1 <- b1 + ((m' - m)/s) W1. Linear outputs: out_new = (out sy + my - my')/sy'.
+        Sigmoid outputs keep their old target scaling (no exact transform exists).
+        """
+        x_off, x_sc, y_off, y_sc = scalers
+        views = self._views(self.theta_)
+        W1 = views[0]
+        shift = (x_off - self.x_offset_) / self.x_scale_
+        W1[-1] += shift @ W1[:-1]
+        W1[:-1] *= (x_sc / self.x_scale_)[:, None]
+        self.x_offset_, self.x_scale_ = x_off, x_sc
+        if self.output == "linear":
+            WL = views[-1]
+            WL *= (self.y_scale_ / y_sc)[None, :]
+            WL[-1] += (self.y_offset_ - y_off) / y_sc
+            self.y_offset_, self.y_scale_ = y_off, y_sc
+
+    def _scale_X(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.x_offset_) / self.x_scale_
+
+    def _scale_Y(self, Y: np.ndarray) -> np.ndarray:
+        return (Y - self.y_offset_) / self.y_scale_
+
+    # ----------------------------------------------------------------- forward / backward
+
+    def _forward(self, theta: np.ndarray, Xs: np.ndarray) -> list[np.ndarray]:
+        """Activations of every layer (the input first), scaled units; not augmented."""
+        acts = [Xs]
+        views = self._views(theta)
+        for i, W in enumerate(views):
+            z = acts[-1] @ W[:-1] + W[-1]
+            name = self.activation if i < len(views) - 1 else self.output
+            _activate(name, z, z)
+            acts.append(z)
+        return acts
+
+    def _objective_grad(
+        self, theta: np.ndarray, Xs: np.ndarray, Ys: np.ndarray
+    ) -> tuple[float, np.ndarray]:
+        """E(theta) = 1/(2N) sum e^2 + alpha/(2N) |W|^2 and its gradient (flat), by
+        backprop; scaled units. The reference the fast loops and tests check against."""
+        n = Xs.shape[0]
+        acts = self._forward(theta, Xs)
+        e = acts[-1] - Ys
+        mask = self._weight_mask()
+        E = (
+            0.5 * float(np.vdot(e, e)) / n
+            + 0.5 * self.alpha * float(np.sum((mask * theta) ** 2)) / n
+        )
+        grad = np.zeros_like(theta)
+        gviews = self._views(grad)
+        views = self._views(theta)
+        d = np.empty_like(e)
+        _derivative(self.output, acts[-1], d)
+        delta = e * d / n
+        for i in range(len(views) - 1, -1, -1):
+            gviews[i][:-1] = acts[i].T @ delta
+            gviews[i][-1] = delta.sum(axis=0)
+            if i > 0:
+                fp = np.empty_like(acts[i])
+                _derivative(self.activation, acts[i], fp)
+                delta = (delta @ views[i][:-1].T) * fp
+        grad += self.alpha * mask * theta / n
+        return E, grad
+
+    def _residuals_jacobian(
+        self, theta: np.ndarray, Xs: np.ndarray, Ys: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals r = net(x) - y flattened row-major over (sample, output), shape (N*K,),
+        and their exact Jacobian d r / d theta, shape (N*K, n_params). With Ys None, r is the
+        raw output."""
+        acts = self._forward(theta, Xs)
+        views = self._views(theta)
+        n, k = acts[-1].shape
+        J = np.empty((n, k, self.n_params_))
+        fo = np.empty_like(acts[-1])
+        _derivative(self.output, acts[-1], fo)
+        D = np.zeros((n, k, k))
+        idx = np.arange(k)
+        D[:, idx, idx] = fo  # d out_k / d z_L,j = delta_kj f'(z_L,k)
+        offs = np.cumsum([0] + [r * c for r, c in self._shapes()])
+        for i in range(len(views) - 1, -1, -1):
+            a = acts[i]
+            r, c = views[i].shape
+            blk = J[:, :, offs[i] : offs[i + 1]].reshape(n, k, r, c)
+            np.multiply(a[:, None, :, None], D[:, :, None, :], out=blk[:, :, :-1, :])
+            blk[:, :, -1, :] = D
+            if i > 0:
+                fp = np.empty_like(a)
+                _derivative(self.activation, a, fp)
+                D = (D @ views[i][:-1].T) * fp[:, None, :]
+        out = acts[-1] if Ys is None else acts[-1] - Ys
+        return out.reshape(-1), J.reshape(n * k, -1)
+
+    # ----------------------------------------------------------------- fit
+
+    def fit(
+        self,
+        X: Any,
+        Y: Any,
+        *,
+        warm_start: bool = False,
+        callback: Callback | None = None,
+        input_names: Sequence[str] | None = None,
+        output_names: Sequence[str] | None = None,
+    ) -> BPNet:
+        """Train on X (n_samples, n_inputs) and Y (n_samples, n_outputs), in the caller's
+        units (pixels, degrees). Returns self.
+
+        warm_start : continue from the current weights (retraining as experience grows);
+            the scalers are re-fitted to the new data without changing the net's function.
+        callback : called as `callback(epoch, mse)` after every epoch (every LM iteration);
+            returning True stops training early.
+        input_names, output_names : optional column names kept with the model.
+
+        Raises ValueError for bad data, TrainingDivergedError (the net keeps its last good
+        weights) when the loss becomes NaN/inf or the weights explode.
+        """
+        self._check_params()
+        X = self._check_X(X)
+        Y = self._check_Y(Y, X.shape[0])
+        if X.shape[0] < 2:
+            raise ValueError(
+                f"fit needs at least 2 samples (to fit the input and target scaling), got "
+                f"{X.shape[0]}"
+            )
+        rng = np.random.default_rng(self.random_state)
+        scalers = self._fit_scalers(X, Y)
+        if warm_start and hasattr(self, "theta_"):
+            if self.theta_.shape != (self.n_params_,):
+                raise ValueError(
+                    f"warm_start: the current weights do not match layers={self.layers}"
+                )
+            self._rescale_for_warm_start(scalers)
+            curve = list(self.loss_curve_)
+        else:
+            self.x_offset_, self.x_scale_, self.y_offset_, self.y_scale_ = scalers
+            self.theta_ = self._init_theta(rng)
+            curve = []
+        if input_names is not None:
+            self.input_names_ = [str(s) for s in input_names]
+        if output_names is not None:
+            self.output_names_ = [str(s) for s in output_names]
+        Xs = np.ascontiguousarray(self._scale_X(X))
+        Ys = np.ascontiguousarray(self._scale_Y(Y))
+        self.stop_reason_ = "epochs"
+        try:
+            with np.errstate(all="ignore"):
+                if self.optimizer == "lm":
+                    self._fit_lm(Xs, Ys, curve, callback)
+                else:
+                    self._fit_delta(Xs, Ys, curve, callback, rng)
+        finally:
+            self.loss_curve_ = curve
+            self.n_iter_ = len(curve)
+        return self
+
+    def _diverged(self, epoch: int, loss: float, good: np.ndarray) -> TrainingDivergedError:
+        self.theta_ = good.copy()
+        what = f"loss {loss}" if not math.isfinite(loss) else "weights above max_weight"
+        hint = (
+            f"lower learning_rate (now {self.learning_rate}) or momentum (now {self.momentum})"
+            if self.optimizer == "delta"
+            else "use more samples or a larger alpha"
+        )
+        return TrainingDivergedError(
+            f"training diverged at epoch {epoch} ({what}): {hint}; the net keeps its last good "
+            "weights"
+        )
+
+    def _fit_delta(
+        self,
+        Xs: np.ndarray,
+        Ys: np.ndarray,
+        curve: list[float],
+        callback: Callback | None,
+        rng: np.random.Generator,
+    ) -> None:
+        """The generalised delta rule with momentum, vectorised over each batch.
+
+        State lives in two (3, n_params) buffers, rows (theta, velocity, gradient); one
+        update is a single product [theta'; v'] = [[1, m, -c], [0, m, -c]] @ [theta; v; g]
+        (c = learning_rate / batch size) written into the other buffer, so the previous
+        weights survive for the divergence check at no cost.
+        """
+        n = Xs.shape[0]
+        if self.batch == "full":
+            bs = n
+        elif self.batch == "online":
+            bs = 1
+        else:
+            bs = min(int(self.batch), n)
+        p = self.n_params_
+        S = [np.zeros((3, p)), np.zeros((3, p))]
+        S[0][0] = self.theta_
+        S[1][0] = self.theta_
+        Wv = [self._views(b[0]) for b in S]
+        Gv = [self._views(b[2]) for b in S]
+        WTv = [[w[:-1].T for w in ws] for ws in Wv]  # views: follow the updates
+        decay = self.alpha * self._weight_mask() if self.alpha > 0 else None
+        L = len(self.layers) - 1
+        sizes = self.layers
+        k = sizes[-1]
+        lr, mom = float(self.learning_rate), float(self.momentum)
+        max_w = float(self.max_weight)
+        act = _ufunc_activation(self.activation)
+        out_act = None if self.output == "linear" else _ufunc_activation(self.output)
+        sig_h = self.activation == "sigmoid"
+        deriv_h = self.activation
+        deriv_o = self.output
+        dot = np.dot
+        mult, sub = np.multiply, np.subtract
+        mats: dict[int, np.ndarray] = {}
+
+        def buffers(m: int) -> tuple[list[np.ndarray], ...]:
+            A = [np.ones((m, s + 1)) for s in sizes[:-1]]  # augmented activations, ones column
+            A.append(np.empty((m, k)))
+            H = [a[:, :-1] for a in A[1:-1]]  # hidden activations (views)
+            D = [np.empty((m, s)) for s in sizes[1:]]  # deltas
+            F = [np.empty((m, s)) for s in sizes[1:]]  # derivatives
+            AT = [a.T for a in A[:-1]]
+            return A, H, D, F, AT, [None]
+
+        cache: dict[int, tuple[list[np.ndarray], ...]] = {}
+        hidden = range(L - 1)
+        back = range(L - 1, 0, -1)
+        cur = [0]
+
+        def step(xb: np.ndarray, yb: np.ndarray) -> float:
+            """One delta-rule update on a batch; returns the batch's sum of squared errors
+            at the weights before the update (and makes no update when it is not finite)."""
+            m = xb.shape[0]
+            if m not in cache:
+                cache[m] = buffers(m)
+                c = lr / m
+                mats[m] = np.array([[1.0, mom, -c], [0.0, mom, -c]])
+            A, H, D, F, AT, last = cache[m]
+            if last[0] is not xb:
+                A[0][:, :-1] = xb
+                last[0] = xb
+            i_cur = cur[0]
+            W, G, WT = Wv[i_cur], Gv[i_cur], WTv[i_cur]
+            for i in hidden:
+                dot(A[i], W[i], out=D[i])  # D[i] as scratch for z
+                act(D[i], out=H[i])
+            out = A[L]
+            dot(A[L - 1], W[L - 1], out=out)
+            e = D[L - 1]
+            if out_act is not None:
+                out_act(out, out=out)
+                sub(out, yb, out=e)
+                sse = float(np.vdot(e, e))
+                _derivative(deriv_o, out, F[L - 1])
+                e *= F[L - 1]
+            else:
+                sub(out, yb, out=e)
+                sse = float(np.vdot(e, e))
+            if not sse < 1e300:  # NaN, inf or absurd: no update
+                return sse
+            for i in back:
+                dot(AT[i], D[i], out=G[i])
+                Di = D[i - 1]
+                dot(D[i], WT[i], out=Di)
+                if sig_h:  # f' = a (1 - a)
+                    Fi, Hi = F[i - 1], H[i - 1]
+                    sub(1.0, Hi, out=Fi)
+                    mult(Fi, Hi, out=Fi)
+                    mult(Di, Fi, out=Di)
+                elif deriv_h != "linear":
+                    _derivative(deriv_h, H[i - 1], F[i - 1])
+                    mult(Di, F[i - 1], out=Di)
+            dot(AT[0], D[0], out=G[0])
+            state = S[i_cur]
+            if decay is not None:
+                state[2] += decay * state[0]
+            dot(mats[m], state, out=S[1 - i_cur][:2])
+            cur[0] = 1 - i_cur
+            return sse
+
+        denom = 1.0 / (n * k)
+        start = len(curve)
+        checkpoint = self.theta_.copy()
+
+        def last_good() -> np.ndarray:
+            """The weights before the last update if sane, else the last checked copy."""
+            prev = S[1 - cur[0]][0]
+            ok = np.isfinite(prev).all() and float(np.max(np.abs(prev))) <= max_w
+            return prev if ok else checkpoint
+
+        try:
+            for epoch in range(start, start + int(self.epochs)):
+                if bs == n:
+                    mse = step(Xs, Ys) * denom
+                else:
+                    order = rng.permutation(n)
+                    sse = 0.0
+                    for s in range(0, n, bs):
+                        sel = order[s : s + bs]
+                        sse += step(Xs[sel], Ys[sel])
+                        if not sse < 1e300:
+                            break
+                    mse = sse * denom
+                if not mse < 1e300:  # NaN, inf or absurd
+                    raise self._diverged(epoch, mse, last_good())
+                curve.append(mse)
+                if (epoch & 31) == 0:  # weight check; keep a copy of weights that passed
+                    if not float(np.max(np.abs(S[cur[0]][0]))) <= max_w:
+                        raise self._diverged(epoch, mse, checkpoint)
+                    checkpoint[:] = S[cur[0]][0]
+                if mse <= self.tol:
+                    self.stop_reason_ = "tol"
+                    break
+                if callback is not None and callback(epoch + 1, mse):
+                    self.stop_reason_ = "callback"
+                    break
+            theta = S[cur[0]][0]
+            if not np.isfinite(theta).all() or not float(np.max(np.abs(theta))) <= max_w:
+                raise self._diverged(len(curve), float("nan"), last_good())
+            self.theta_ = theta.copy()
+        except TrainingDivergedError:
+            raise
+        except BaseException:
+            self.theta_ = S[cur[0]][0].copy()  # interrupted: keep the weights reached
+            raise
+
+    def _fit_lm(
+        self, Xs: np.ndarray, Ys: np.ndarray, curve: list[float], callback: Callback | None
+    ) -> None:
+        """Levenberg-Marquardt with Nielsen's damping update (Madsen, Nielsen & Tingleff,
+        "Methods for non-linear least squares problems", 2004, alg. 3.16), on
+        F = 1/2 |r|^2 with r = [e; sqrt(alpha) W]."""
+        theta = self.theta_
+        n, k = Ys.shape
+        p = theta.size
+        sq_alpha = math.sqrt(self.alpha)
+        mask = self._weight_mask()
+
+        def resid_jac(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            r, J = self._residuals_jacobian(th, Xs, Ys)
+            if self.alpha > 0:
+                r = np.concatenate([r, sq_alpha * mask * th])
+                J = np.vstack([J, np.diag(sq_alpha * mask)])
+            return r, J
+
+        def cost(th: np.ndarray) -> tuple[float, float]:
+            e = self._forward(th, Xs)[-1] - Ys
+            sse = float(np.vdot(e, e))
+            pen = self.alpha * float(np.sum((mask * th) ** 2))
+            return 0.5 * (sse + pen), sse / (n * k)
+
+        r, J = resid_jac(theta)
+        F = 0.5 * float(np.vdot(r, r))
+        mse = float(np.vdot(r[: n * k], r[: n * k])) / (n * k)
+        dual = J.shape[0] < p
+        A = J @ J.T if dual else J.T @ J
+        g = J.T @ r
+        mu = 1e-3 * float(np.max(np.diag(A))) if A.size else 1e-3
+        nu = 2.0
+        eye = np.eye(A.shape[0])
+        start = len(curve)
+        for it in range(start, start + int(self.epochs)):
+            if not math.isfinite(mse):
+                raise self._diverged(it, mse, theta)
+            curve.append(mse)
+            if mse <= self.tol:
+                self.stop_reason_ = "tol"
+                break
+            if float(np.max(np.abs(g))) <= 1e-15:
+                self.stop_reason_ = "gradient"
+                break
+            try:
+                if dual:
+                    h = -(J.T @ np.linalg.solve(A + mu * eye, r))
+                else:
+                    h = -np.linalg.solve(A + mu * eye, g)
+            except np.linalg.LinAlgError:
+                h = None
+            if h is not None and np.isfinite(h).all():
+                if float(np.linalg.norm(h)) <= 1e-12 * (float(np.linalg.norm(theta)) + 1e-12):
+                    self.stop_reason_ = "step"
+                    break
+                th_new = theta + h
+                F_new, mse_new = cost(th_new)
+                pred = 0.5 * float(h @ (mu * h - g))  # L(0) - L(h) > 0
+                rho = (F - F_new) / pred if pred > 0 else -1.0
+            else:
+                rho = -1.0
+            if rho > 0 and math.isfinite(F_new):
+                theta[:] = th_new
+                F, mse = F_new, mse_new
+                r, J = resid_jac(theta)
+                A = J @ J.T if dual else J.T @ J
+                g = J.T @ r
+                mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+            else:
+                mu *= nu
+                nu *= 2.0
+                if mu > 1e20:
+                    self.stop_reason_ = "damping"
+                    break
+            if callback is not None and callback(it + 1, mse):
+                self.stop_reason_ = "callback"
+                break
+        if not float(np.max(np.abs(theta))) <= self.max_weight:
+            raise self._diverged(len(curve), mse, theta)
+
+    # ----------------------------------------------------------------- predict
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Outputs for X (n_samples, n_inputs) in the targets' units, shape
+        (n_samples, n_outputs); a 1-D X is one sample and gives shape (1, n_outputs)."""
+        self._check_fitted()
+        X = self._check_X(X)
+        out = self._forward(self.theta_, self._scale_X(X))[-1]
+        return out * self.y_scale_ + self.y_offset_
+
+    def score_mse(self, X: Any, Y: Any) -> float:
+        """Mean squared error of predict(X) against Y, in the targets' units squared."""
+        P = self.predict(X)
+        Y = self._check_Y(Y, P.shape[0])
+        return float(np.mean((P - Y) ** 2))
+
+    # ----------------------------------------------------------------- persistence
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the model to `path` (.npz plus JSON header, atomic, checksummed)."""
+        from empirobot.modelfile import save_model
+
+        self._check_fitted()
+        params = self.get_params()
+        params["input_names"] = getattr(self, "input_names_", None)
+        params["output_names"] = getattr(self, "output_names_", None)
+        params["stop_reason"] = getattr(self, "stop_reason_", None)
+        arrays = {
+            "theta": self.theta_,
+            "x_offset": self.x_offset_,
+            "x_scale": self.x_scale_,
+            "y_offset": self.y_offset_,
+            "y_scale": self.y_scale_,
+            "loss_curve": np.asarray(self.loss_curve_, dtype=float),
+        }
+        return save_model(path, MODEL_KIND, MODEL_VERSION, params, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> BPNet:
+        """Read a model written by `save`; raises ModelFileError for a bad file."""
+        from empirobot.errors import ModelFileError
+        from empirobot.modelfile import load_model
+
+        params, arrays = load_model(path, MODEL_KIND, MODEL_VERSION)
+        extra = {k: params.pop(k, None) for k in ("input_names", "output_names", "stop_reason")}
+        try:
+            net = cls(**params)
+            net._check_params()
+            need = {"theta", "x_offset", "x_scale", "y_offset", "y_scale", "loss_curve"}
+            if not need <= set(arrays):
+                raise ValueError(f"missing arrays {sorted(need - set(arrays))}")
+            if arrays["theta"].shape != (net.n_params_,):
+                raise ValueError("weights do not match the layer sizes")
+        except (TypeError, ValueError) as exc:
+            raise ModelFileError(f"{path}: not a valid bpnet model ({exc})") from None
+        net.theta_ = np.array(arrays["theta"], dtype=float)
+        net.x_offset_ = np.array(arrays["x_offset"], dtype=float)
+        net.x_scale_ = np.array(arrays["x_scale"], dtype=float)
+        net.y_offset_ = np.array(arrays["y_offset"], dtype=float)
+        net.y_scale_ = np.array(arrays["y_scale"], dtype=float)
+        net.loss_curve_ = [float(v) for v in arrays["loss_curve"]]
+        net.n_iter_ = len(net.loss_curve_)
+        if extra["input_names"] is not None:
+            net.input_names_ = list(extra["input_names"])
+        if extra["output_names"] is not None:
+            net.output_names_ = list(extra["output_names"])
+        if extra["stop_reason"] is not None:
+            net.stop_reason_ = extra["stop_reason"]
+        return net
+
+    def __repr__(self) -> str:
+        return (
+            f"BPNet(layers={self.layers}, activation={self.activation!r}, "
+            f"optimizer={self.optimizer!r})"
+        )
