@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from empirobot.vision._buffers import recycled
 from empirobot.vision.blobs import DEFAULT_MIN_AREA, find_blobs
 from empirobot.vision.features import blob_features
 from empirobot.vision.pattern import PATTERN_SIZE, blob_pattern, fit_scale
@@ -103,9 +104,9 @@ def perceive(
         raise ValueError(f"max_blobs must be None or >= 0, got {max_blobs!r}")
     if pattern_scale is not None and not pattern_scale > 0:
         raise ValueError(f"pattern_scale must be None or > 0, got {pattern_scale!r}")
-    gray = to_gray(image)
+    gray = to_gray(image, out=recycled(image.shape[:2]) if image.ndim == 3 else None)
     t = resolve_threshold(gray, threshold)
-    binary = binarize(gray, t, object_is)
+    binary = binarize(gray, t, object_is, out=recycled(gray.shape))
     regions = find_blobs(binary, min_area=min_area)
     if max_blobs is not None:
         regions = regions[:max_blobs]

@@ -32,17 +32,18 @@ def check_image(image: object, name: str = "image") -> np.ndarray:
     return image
 
 
-def to_gray(image: np.ndarray) -> np.ndarray:
+def to_gray(image: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """BGR uint8 (H, W, 3) -> grey uint8 (H, W); a grey image is returned as it is.
 
     Weights are OpenCV's BT.601 luma: Y = 0.299 R + 0.587 G + 0.114 B (rounded).
+    out: an optional uint8 (H, W) C-contiguous array to write the result into.
     """
     import cv2
 
     image = check_image(image)
     if image.ndim == 2:
         return image
-    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY, dst=out)
 
 
 def otsu_threshold(gray: np.ndarray) -> int:
@@ -77,12 +78,17 @@ def resolve_threshold(gray: np.ndarray, threshold: int | str) -> int:
 
 
 def binarize(
-    gray: np.ndarray, threshold: int | str = DEFAULT_THRESHOLD, object_is: ObjectSide = "dark"
+    gray: np.ndarray,
+    threshold: int | str = DEFAULT_THRESHOLD,
+    object_is: ObjectSide = "dark",
+    *,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Grey uint8 (H, W) -> binary uint8 (H, W) with 1 = object, 0 = background.
 
     Paper rule: grey >= T is 1. object_is="bright" returns that; object_is="dark" returns
     grey < T. `threshold` is an int (0..256; 256 makes nothing bright) or "auto" (Otsu).
+    out: an optional uint8 (H, W) C-contiguous array to write the result into.
     """
     import cv2
 
@@ -94,5 +100,5 @@ def binarize(
     t = resolve_threshold(gray, threshold)
     kind = cv2.THRESH_BINARY_INV if object_is == "dark" else cv2.THRESH_BINARY
     # cv2: BINARY gives 1 where gray > t - 1, i.e. gray >= t.
-    _, binary = cv2.threshold(gray, t - 1, 1, kind)
+    _, binary = cv2.threshold(gray, t - 1, 1, kind, dst=out)
     return binary
