@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-GROUPS: tuple[str, ...] = ()
+GROUPS: tuple[str, ...] = ("identify",)
 
 
 def register_all(app: typer.Typer) -> None:
