@@ -19,6 +19,7 @@ pure and raise `SSC32ReplyError` (an EmpirobotError) on a reply the board would 
 
 from __future__ import annotations
 
+import contextlib
 import re
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -226,3 +227,314 @@ def move_duration_s(
 
 def _monotonic() -> float:
     return time.monotonic()
+
+
+# --------------------------------------------------------------------------- the arm
+
+
+def _open_serial(port: str, baud: int, timeout: float) -> Any:
+    try:
+        import serial
+    except ImportError:  # pragma: no cover - pyserial is in the dev environment
+        raise SSC32Error("the SSC-32 driver needs pyserial: pip install empirobot[arm]") from None
+    try:
+        return serial.serial_for_url(
+            port,
+            baudrate=baud,
+            bytesize=serial.EIGHTBITS,
+            parity=serial.PARITY_NONE,
+            stopbits=serial.STOPBITS_ONE,
+            timeout=timeout,
+            write_timeout=max(1.0, timeout),
+        )
+    except (serial.SerialException, ValueError, OSError) as exc:
+        raise SSC32Error(
+            f"cannot open serial port {port}: {exc} (is the SSC-32 plugged in? on Linux, "
+            "is your user in the 'dialout' group?)"
+        ) from None
+
+
+class SSC32Arm:
+    """The Arm (empirobot.robot.interfaces) on a Lynxmotion SSC-32 / SSC-32U.
+
+    config: a CellConfig (None = the default cell): joint limits and home from ``[arm]``,
+    channel / centre_us / us_per_deg / sign / offset_deg of each joint from ``[servos.*]``,
+    the gripper's channel and open/closed pulses from ``[gripper]``.
+    port: a serial device (/dev/ttyUSB0, COM3), any pyserial URL (``loop://``,
+    ``socket://host:port``), or an already open serial-like object (write/read/timeout).
+    baud: one of BAUD_RATES (the board's jumpers), 8N1.
+    max_speed_deg_s: per-joint speed limit, degrees/s (scalar or (4,)); a move asked faster
+    is stretched in time. reply_timeout_s: how long to wait for an answer to a query.
+    A move must end within ``timeout_factor * duration + timeout_margin_s`` (polling Q every
+    `poll_s`); otherwise all the arm's channels get STOP and SSC32TimeoutError is raised.
+
+    Nothing is opened or printed by the constructor: `open()` or `with` connects (and asks
+    the board its version). `joints()` is the commanded position; after `open()` it is read
+    from the board (QP, 10 us resolution) when all servos are on, else the home pose until the
+    first move (a servo's first move after power-up jumps: call `home()` first).
+    """
+
+    def __init__(
+        self,
+        config: Any = None,
+        *,
+        port: Any,
+        baud: int = DEFAULT_BAUD,
+        max_speed_deg_s: float | Sequence[float] = 60.0,
+        reply_timeout_s: float = 0.5,
+        timeout_factor: float = 2.0,
+        timeout_margin_s: float = 1.0,
+        poll_s: float = 0.02,
+        home_seconds: float = 1.5,
+        gripper_seconds: float = 0.5,
+    ) -> None:
+        from empirobot.config import CellConfig, default_cell_config
+
+        if config is None:
+            config = default_cell_config()
+        if not isinstance(config, CellConfig):
+            raise TypeError(f"config must be a CellConfig or None, got {type(config).__name__}")
+        if baud not in BAUD_RATES:
+            raise ValueError(f"baud must be one of {BAUD_RATES} (the SSC-32's jumpers), got {baud}")
+        if port is None or (isinstance(port, str) and not port):
+            raise ValueError("port must be a serial device, a pyserial URL or a serial object")
+        speed = np.broadcast_to(np.asarray(max_speed_deg_s, dtype=float), (4,)).copy()
+        if not np.all(speed > 0):
+            raise ValueError(f"max_speed_deg_s must be > 0 (inf = no limit), got {speed}")
+        for name, v in (("reply_timeout_s", reply_timeout_s), ("poll_s", poll_s)):
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be a finite number > 0, got {v}")
+        self.config = config
+        self.port = port
+        self.baud = int(baud)
+        self.max_speed_deg_s = speed
+        self.reply_timeout_s = float(reply_timeout_s)
+        self.timeout_factor = float(timeout_factor)
+        self.timeout_margin_s = float(timeout_margin_s)
+        self.poll_s = float(poll_s)
+        self.home_seconds = float(home_seconds)
+        self.gripper_seconds = float(gripper_seconds)
+        self.limits_deg = np.asarray(config.arm.limits_deg, dtype=float).reshape(4, 2)
+        self.home_deg = np.asarray(config.arm.home_deg, dtype=float)
+        self.servos = config.servo_list()
+        self.channels: tuple[int, ...] = tuple(s.channel for s in self.servos)
+        self.gripper_channel = int(config.gripper.channel)
+        self._serial: Any = None
+        self._q = self.home_deg.copy()
+        self._known = False
+        self._closed_ever = False
+        self.gripper_closed: bool | None = None
+        self.version_: str | None = None
+
+    # -- connection ------------------------------------------------------------------
+    @property
+    def port_name(self) -> str:
+        return self.port if isinstance(self.port, str) else str(getattr(self.port, "port", "?"))
+
+    @property
+    def is_open(self) -> bool:
+        return self._serial is not None
+
+    def open(self) -> SSC32Arm:
+        """Connect, check the board answers VER, and read where the servos are. No-op when
+        open; returns self."""
+        if self._serial is not None:
+            return self
+        if isinstance(self.port, str):
+            ser = _open_serial(self.port, self.baud, self.reply_timeout_s)
+        else:
+            ser = self.port
+            ser.timeout = self.reply_timeout_s
+        self._serial = ser
+        try:
+            ser.reset_input_buffer()
+            self.version_ = self.version()
+            pulses = self.read_pulses(self.channels)
+        except BaseException:
+            self._release()
+            raise
+        if all(pulses[c] > 0 for c in self.channels):
+            from empirobot.robot.servo import pulses_to_joints
+
+            self._q = pulses_to_joints(np.array([pulses[c] for c in self.channels]), self.servos)
+            self._known = True
+        return self
+
+    def _release(self) -> None:
+        ser, self._serial = self._serial, None
+        if ser is not None:
+            with contextlib.suppress(Exception):  # a broken port must not hide the cause
+                ser.close()
+
+    def close(self) -> None:
+        """STOP the arm's channels and release the port; safe to call twice."""
+        if self._serial is None:
+            return
+        self.stop()
+        self._release()
+        self._closed_ever = True
+
+    def __enter__(self) -> SSC32Arm:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _port(self) -> Any:
+        if self._serial is None:
+            what = "was closed" if self._closed_ever else "is not open"
+            raise SSC32Error(f"the SSC-32 arm on {self.port_name} {what}: call open() first")
+        return self._serial
+
+    # -- low level -------------------------------------------------------------------
+    def _write(self, data: bytes) -> None:
+        ser = self._port()
+        try:
+            ser.write(data)
+            ser.flush()
+        except Exception as exc:
+            raise SSC32Error(f"cannot write to the SSC-32 on {self.port_name}: {exc}") from None
+
+    def _query(self, command: bytes, parse: Any, *, nbytes: int | None = None) -> Any:
+        ser = self._port()
+        try:
+            ser.reset_input_buffer()
+            self._write(command)
+            reply = ser.read(nbytes) if nbytes else ser.read_until(CR, 64)
+            return parse(reply)
+        except SSC32TimeoutError as exc:
+            self.stop()
+            raise SSC32TimeoutError(
+                f"{exc} on {self.port_name} within {self.reply_timeout_s} s: is the board "
+                f"powered, on this port, and set to {self.baud} baud? All servos stopped."
+            ) from None
+        except SSC32ReplyError as exc:
+            self.stop()
+            raise SSC32ReplyError(f"{exc} [{self.port_name}]; all servos stopped") from None
+
+    def stop(self) -> None:
+        """Send STOP to the arm's joint and gripper channels (best effort, never raises)."""
+        if self._serial is None:
+            return
+        with contextlib.suppress(Exception):  # stop is called on the way out of an error
+            self._serial.write(stop_command([*self.channels, self.gripper_channel]))
+            self._serial.flush()
+
+    def version(self) -> str:
+        """The board's firmware version (VER), e.g. 'SSC32-V2.50USB'."""
+        return self._query(version_command(), parse_version_reply)
+
+    def is_moving(self) -> bool:
+        """Ask the board (Q) whether the last move is still going."""
+        return self._query(query_movement_command(), parse_movement_reply, nbytes=1)
+
+    def read_pulses(self, channels: Sequence[int] | None = None) -> dict[int, int]:
+        """The board's current pulse widths (QP), channel -> us (10 us resolution; 0 = off)."""
+        chans = list(self.channels if channels is None else channels)
+        return self._query(
+            query_pulse_command(chans), lambda r: parse_pulse_reply(r, chans), nbytes=len(chans)
+        )
+
+    def wait(self, duration_s: float) -> None:
+        """Poll Q until the move is done; a move longer than ``timeout_factor * duration_s +
+        timeout_margin_s`` is stopped and raises SSC32TimeoutError."""
+        t0 = _monotonic()
+        deadline = t0 + self.timeout_factor * duration_s + self.timeout_margin_s
+        try:
+            while self.is_moving():
+                if _monotonic() > deadline:
+                    self.stop()
+                    raise SSC32TimeoutError(
+                        f"the move on {self.port_name} did not finish in "
+                        f"{deadline - t0:.1f} s (expected {duration_s:.2f} s): a stalled "
+                        "servo, too weak a power supply, or an overloaded arm? All servos stopped."
+                    )
+                time.sleep(self.poll_s)
+        except KeyboardInterrupt:
+            self.stop()
+            raise
+
+    def move_pulses(self, pulses: Mapping[int, int], *, seconds: float = 1.0) -> None:
+        """A raw group move (channel -> us) in `seconds`, checked against 500..2500 us and
+        waited for; no joint limits, no speed limit (used by calibrate)."""
+        cmd = move_command(pulses, time_ms=round(_check_seconds(seconds) * 1000))
+        self._port()
+        self._write(cmd)
+        self.wait(seconds)
+
+    # -- the Arm protocol ----------------------------------------------------------------
+    def joints(self) -> np.ndarray:
+        """The commanded joint angles, shape (4,), degrees."""
+        return self._q.copy()
+
+    def pulses(self) -> np.ndarray:
+        """The commanded joint pulses, shape (4,), int us."""
+        from empirobot.robot.servo import joints_to_pulses
+
+        return joints_to_pulses(self._q, self.servos)
+
+    def check_target(self, q_deg: Any) -> np.ndarray:
+        """`q_deg` as a (4,) float array if it is within the limits and the pulse range;
+        raises ValueError (shape, NaN) or SSC32Error (limits) otherwise."""
+        from empirobot.config import JOINTS
+        from empirobot.robot.servo import joints_to_pulses
+
+        q = np.asarray(q_deg, dtype=float)
+        if q.shape != (4,):
+            raise ValueError(f"q_deg must have shape (4,), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"q_deg must be finite, got {q.tolist()}")
+        for name, a, (lo, hi) in zip(JOINTS, q, self.limits_deg, strict=True):
+            if not lo <= a <= hi:
+                raise SSC32Error(
+                    f"{name} target {a:.2f} deg is outside its limits [{lo:g}, {hi:g}] deg "
+                    "(cell.toml [arm] limits_deg): move refused, nothing sent"
+                )
+        joints_to_pulses(q, self.servos)  # PulseRangeError names the joint
+        return q
+
+    def move(self, q_deg: Any, *, seconds: float = 1.0) -> None:
+        """Move all joints to `q_deg` (4,) degrees in `seconds` (stretched to keep every joint
+        under `max_speed_deg_s`) and wait until the board reports it done. A target outside
+        the limits or the pulse range is refused before anything is sent."""
+        from empirobot.robot.servo import joints_to_pulses
+
+        self._port()
+        q = self.check_target(q_deg)
+        duration = move_duration_s(self._q, q, _check_seconds(seconds), self.max_speed_deg_s)
+        if duration * 1000 > MAX_TIME_MS:
+            raise ValueError(f"move of {duration:.1f} s is longer than the SSC-32's 65.5 s")
+        pulses = joints_to_pulses(q, self.servos)
+        cmd = move_command(
+            dict(zip(self.channels, (int(p) for p in pulses), strict=True)),
+            time_ms=round(duration * 1000),
+        )
+        self._write(cmd)
+        self._q = q.copy()
+        self._known = True
+        self.wait(duration)
+
+    def grip(self, closed: bool) -> None:
+        """Close (True) or open (False) the gripper, in `gripper_seconds`, and wait."""
+        from empirobot.robot.servo import gripper_pulse
+
+        self._port()
+        ch = self.gripper_channel
+        pw = check_pulse(gripper_pulse(bool(closed), self.config.gripper), channel=ch)
+        self._write(
+            move_command({self.gripper_channel: pw}, time_ms=round(self.gripper_seconds * 1000))
+        )
+        self.gripper_closed = bool(closed)
+        self.wait(self.gripper_seconds)
+
+    def home(self) -> None:
+        """Go to the home pose (cell.toml [arm] home_deg) and open the gripper."""
+        self.move(self.home_deg, seconds=self.home_seconds)
+        self.grip(False)
+
+
+def _check_seconds(seconds: Any) -> float:
+    s = float(seconds)
+    if not np.isfinite(s) or s < 0:
+        raise ValueError(f"seconds must be a finite number >= 0, got {seconds}")
+    return s
