@@ -1,0 +1,701 @@
+"""The simulated cell: `SimCell(config=None, seed=0)` with `.arm`, `.camera`, `.teacher`
+and `.truth`, hiding its truth (camera, servo offsets, part poses) from the learner.
+
+Hidden truth, fixed by `seed` at construction: the true camera (nominal calibration
+`config.camera` plus seeded errors) and the true servo offsets (nominal plus up to
+`sim.servo_offset_max_deg`). `reset(seed)` lays out a new scene.
+
+Commanded angles -> pulses through the NOMINAL servo calibration (what the arm's driver
+knows) -> true joint angles through the TRUE calibration; the renderer and the rules see the
+true angles. A learner sees only frames, its own commands and what the teacher shows.
+
+Physics-lite rules (tolerances from `config.tolerances`):
+- Grasp: closing the gripper with the true tip within `grasp_horizontal_mm` (horizontally)
+  and `grasp_vertical_mm` (vertically) of A's grasp point, with a near-vertical approach
+  (tool pitch within `approach_deg` of -90), grasps A; A then moves with the gripper (its
+  grasp point keeps its offset from the tip, turned with the base yaw, and A's yaw turns with
+  the base). Otherwise the gripper closes on nothing; if the tip was within 8 mm of A's
+  outline and below A's top + 5 mm, A is nudged by a seeded 0.5..`nudge_max_mm` mm shift
+  and up to 3 degrees of turn.
+- Release: opening the gripper drops A straight down where it is. If A lies entirely inside
+  B's hole it rests on the table in the hole; if it overlaps B's frame it rests on top of B
+  (beside the hole); otherwise on the table. The assembly succeeds when A's grasp point ends
+  within `assembly_mm` of B's centre (horizontally) and A rests in the hole.
+- A move outside the joint limits, beyond the servo pulse range, or that would put any arm
+  point (or a held part's bottom) below the table is refused with a clear error and not
+  carried out. Only the target pose is checked, not the path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from empirobot.config import JOINTS, CellConfig, ServoCalibration
+from empirobot.errors import EmpirobotError
+from empirobot.robot.kinematics import (
+    UnreachableError,
+    check_limits,
+    fk,
+    ik,
+    joint_positions,
+    limits_array,
+    tool_pitch_deg,
+)
+from empirobot.robot.servo import angle_to_pulse, joints_to_pulses, pulse_to_angle, pulses_to_joints
+from empirobot.sim.camera_model import CameraModel
+from empirobot.sim.parts import (
+    PartPose,
+    PartShape,
+    distance_to_outline,
+    part_shapes,
+    point_in_polygon,
+    rotation2,
+    to_world,
+)
+from empirobot.sim.render import ArmView, Renderer
+
+GRASP_PITCH_DEG = -90.0
+FINGER_OPEN_MM = 30.0
+FINGER_CLOSED_MM = 4.0
+
+
+class TableCollisionError(EmpirobotError):
+    """A move that would drive the arm, the gripper or a held part into the table."""
+
+
+class ArmClosedError(EmpirobotError):
+    """A command to an arm after `close()`."""
+
+
+class SceneError(EmpirobotError):
+    """Part poses that cannot be used (unreachable, out of view, overlapping)."""
+
+
+@dataclass
+class _World:
+    """The cell's mutable state, shared by the arm, camera, teacher and truth."""
+
+    config: CellConfig
+    shapes: dict[str, PartShape]
+    true_camera: CameraModel
+    servo_nominal: tuple[ServoCalibration, ...]
+    servo_true: tuple[ServoCalibration, ...]
+    renderer: Renderer
+    cell_seed: int
+    poses: dict[str, PartPose] = field(default_factory=dict)
+    q_cmd: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    q_true: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    pulses: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=int))
+    gripper_closed: bool = False
+    held: bool = False
+    held_offset: np.ndarray = field(default_factory=lambda: np.zeros(2))  # in the yaw frame
+    held_yaw_rel: float = 0.0
+    held_dz: float = 0.0
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+    scene_seed: int = 0
+    frames: int = 0
+
+    # ---- derived quantities
+    @property
+    def geom(self):  # -> ArmGeometry
+        return self.config.arm
+
+    def true_joints(self, q_cmd: np.ndarray) -> np.ndarray:
+        pulses = joints_to_pulses(q_cmd, self.servo_nominal)
+        return pulses_to_joints(pulses, self.servo_true)
+
+    def tip(self) -> np.ndarray:
+        return fk(self.q_true, self.geom)[:3, 3]
+
+    def grasp_point(self) -> np.ndarray:
+        a = self.poses["A"]
+        return np.array([a.x, a.y, a.z + self.shapes["A"].height / 2.0])
+
+    def place_point(self) -> np.ndarray:
+        b = self.poses["B"]
+        p = self.config.parts
+        return np.array(
+            [b.x, b.y, b.z + p.b_height_mm + p.a_height_mm / 2.0 + p.place_clearance_mm]
+        )
+
+    def carried_pose(self, q_true: np.ndarray) -> PartPose:
+        tip = fk(q_true, self.geom)[:3, 3]
+        th1 = float(q_true[0])
+        xy = tip[:2] + rotation2(th1) @ self.held_offset
+        return PartPose(float(xy[0]), float(xy[1]), th1 + self.held_yaw_rel, tip[2] + self.held_dz)
+
+    def arm_view(self) -> ArmView:
+        if self.held:
+            gap = self.config.parts.a_handle_width_mm
+        else:
+            gap = FINGER_CLOSED_MM if self.gripper_closed else FINGER_OPEN_MM
+        return ArmView(joint_positions(self.q_true, self.geom), float(self.q_true[0]), gap)
+
+
+# --------------------------------------------------------------------------- the arm
+
+
+class SimArm:
+    """The simulated arm (Arm protocol). Commanded angles in degrees, (4,)."""
+
+    def __init__(self, world: _World) -> None:
+        self._w = world
+        self.limits_deg = limits_array(world.geom)
+        self._closed = False
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ArmClosedError("the simulated arm is closed")
+
+    def joints(self) -> np.ndarray:
+        """The commanded joint angles (4,), degrees."""
+        return self._w.q_cmd.copy()
+
+    def pulses(self) -> np.ndarray:
+        """The last pulse widths sent (4,), int microseconds (nominal calibration)."""
+        return self._w.pulses.copy()
+
+    @property
+    def gripper_closed(self) -> bool:
+        """Whether the gripper was last commanded closed."""
+        return self._w.gripper_closed
+
+    def move(self, q_deg: np.ndarray, *, seconds: float = 1.0) -> None:
+        """Move to commanded joints `q_deg` (4,), degrees. Refuses (raises, changes nothing)
+        a target outside the limits (JointLimitError), beyond the pulse range
+        (PulseRangeError) or into the table (TableCollisionError)."""
+        self._check_open()
+        q = np.asarray(q_deg, dtype=float)
+        if q.shape != (len(JOINTS),):
+            raise ValueError(f"q_deg must have shape (4,), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"q_deg must be finite, got {q.tolist()}")
+        if not math.isfinite(seconds) or seconds < 0:
+            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        w = self._w
+        check_limits(q, w.geom)
+        pulses = joints_to_pulses(q, w.servo_nominal)
+        q_true = pulses_to_joints(pulses, w.servo_true)
+        pts = joint_positions(q_true, w.geom)
+        low = int(np.argmin(pts[1:, 2])) + 1
+        if pts[low, 2] < 0.0:
+            what = ("base", "shoulder", "elbow", "wrist", "gripper tip")[low]
+            raise TableCollisionError(
+                f"move to {np.round(q, 2).tolist()} refused: the {what} would be "
+                f"{-pts[low, 2]:.1f} mm below the table"
+            )
+        if w.held:
+            pose = w.carried_pose(q_true)
+            if pose.z < -0.5:
+                raise TableCollisionError(
+                    f"move to {np.round(q, 2).tolist()} refused: the held part would be "
+                    f"{-pose.z:.1f} mm below the table"
+                )
+        w.q_cmd, w.q_true, w.pulses = q.copy(), q_true, pulses
+        if w.held:
+            w.poses["A"] = w.carried_pose(q_true)
+
+    def grip(self, closed: bool) -> None:
+        """Close (True) or open (False) the gripper; applies the grasp / release rules."""
+        self._check_open()
+        w = self._w
+        closed = bool(closed)
+        if closed and not w.gripper_closed:
+            _try_grasp(w)
+        elif not closed and w.gripper_closed and w.held:
+            _release(w)
+        w.gripper_closed = closed
+
+    def home(self) -> None:
+        """Open the gripper (dropping a held part where it is), then go to the home pose."""
+        self._check_open()
+        self.grip(False)
+        self.move(np.asarray(self._w.geom.home_deg, dtype=float))
+
+    def close(self) -> None:
+        """Release the arm; idempotent. Further commands raise ArmClosedError."""
+        self._closed = True
+
+    def __enter__(self) -> SimArm:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _try_grasp(w: _World) -> None:
+    if "A" not in w.poses:
+        return
+    tol = w.config.tolerances
+    tip = w.tip()
+    gp = w.grasp_point()
+    pitch = tool_pitch_deg(w.q_true)
+    horiz = float(np.hypot(*(tip[:2] - gp[:2])))
+    vert = abs(float(tip[2] - gp[2]))
+    if (
+        horiz <= tol.grasp_horizontal_mm
+        and vert <= tol.grasp_vertical_mm
+        and abs(pitch - GRASP_PITCH_DEG) <= tol.approach_deg
+    ):
+        th1 = float(w.q_true[0])
+        a = w.poses["A"]
+        w.held = True
+        w.held_offset = rotation2(-th1) @ (gp[:2] - tip[:2])
+        w.held_yaw_rel = a.yaw_deg - th1
+        w.held_dz = a.z - float(tip[2])
+        return
+    a = w.poses["A"]
+    outline = to_world(w.shapes["A"].loops[0], a)
+    near = point_in_polygon(tip[:2], outline) or distance_to_outline(tip[:2], outline) <= 8.0
+    if near and tip[2] < a.z + w.shapes["A"].height + 5.0:
+        ang = w.rng.uniform(0.0, 2.0 * math.pi)
+        dist = w.rng.uniform(0.5, max(0.5, w.config.sim.nudge_max_mm))
+        turn = w.rng.uniform(-3.0, 3.0)
+        w.poses["A"] = a.moved(
+            x=a.x + dist * math.cos(ang), y=a.y + dist * math.sin(ang), yaw_deg=a.yaw_deg + turn
+        )
+
+
+def _release(w: _World) -> None:
+    a = w.poses["A"]
+    w.held = False
+    b = w.poses.get("B")
+    z = 0.0
+    if b is not None:
+        pts = to_world(w.shapes["A"].loops[0], a)
+        outer, hole = (to_world(lp, b) for lp in w.shapes["B"].loops)
+        in_hole = all(point_in_polygon(p, hole) for p in pts)
+        touches = any(point_in_polygon(p, outer) for p in pts) or any(
+            point_in_polygon(p, pts) for p in outer
+        )
+        if touches and not in_hole:
+            z = b.z + w.shapes["B"].height
+    w.poses["A"] = a.moved(z=z)
+
+
+# --------------------------------------------------------------------------- camera
+
+
+class SimCamera:
+    """The simulated camera (Camera protocol): renders the scene through the true camera."""
+
+    def __init__(self, world: _World) -> None:
+        self._w = world
+        self.width = world.true_camera.width
+        self.height = world.true_camera.height
+
+    def capture(self) -> np.ndarray:
+        """One BGR uint8 frame (H, W, 3) of the current scene, arm included; each capture
+        has fresh (seeded) sensor noise."""
+        w = self._w
+        w.frames += 1
+        rest = [(w.shapes[n], p) for n, p in w.poses.items() if not (n == "A" and w.held)]
+        carried = (w.shapes["A"], w.poses["A"]) if w.held else None
+        seed = [w.cell_seed, w.scene_seed, w.frames]
+        return w.renderer.render(rest, w.arm_view(), seed, carried=carried)
+
+    def close(self) -> None:
+        """Nothing to release; safe to call twice."""
+
+    def __enter__(self) -> SimCamera:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# --------------------------------------------------------------------------- truth
+
+
+class SimTruth:
+    """The hidden truth, for evaluation code only (never for the learner)."""
+
+    def __init__(self, world: _World) -> None:
+        self._w = world
+
+    @property
+    def camera(self) -> CameraModel:
+        """The true camera model (intrinsics, distortion, pose)."""
+        return self._w.true_camera
+
+    @property
+    def servos(self) -> tuple[ServoCalibration, ...]:
+        """The true servo calibrations, joint order."""
+        return self._w.servo_true
+
+    @property
+    def servo_offsets_deg(self) -> np.ndarray:
+        """(4,) degrees: commanded = true angle + servo_offsets_deg (before pulse rounding)."""
+        return np.array(
+            [t.offset_deg - n.offset_deg for t, n in
+             zip(self._w.servo_true, self._w.servo_nominal, strict=True)]
+        )  # fmt: skip
+
+    @property
+    def poses(self) -> dict[str, PartPose]:
+        """Current part poses (copy): A's origin is its grasp point."""
+        return dict(self._w.poses)
+
+    @property
+    def shapes(self) -> dict[str, PartShape]:
+        """The part shapes (outlines in the part frame, mm)."""
+        return dict(self._w.shapes)
+
+    @property
+    def holding(self) -> bool:
+        """Whether the gripper holds A."""
+        return self._w.held
+
+    @property
+    def q_true(self) -> np.ndarray:
+        """The true joint angles of the arm now (4,), degrees."""
+        return self._w.q_true.copy()
+
+    def grasp_point(self) -> np.ndarray:
+        """A's grasp point (3,), mm, world frame (on its axis, at half its height)."""
+        return self._w.grasp_point()
+
+    def place_point(self) -> np.ndarray:
+        """Where A's grasp point goes to assemble: B's centre at place height (3,), mm."""
+        return self._w.place_point()
+
+    def true_joints(self, q_cmd: np.ndarray) -> np.ndarray:
+        """True joint angles (4,) the arm reaches for commanded `q_cmd` (through pulses)."""
+        return self._w.true_joints(np.asarray(q_cmd, dtype=float))
+
+    def tip_of(self, q_cmd: np.ndarray) -> np.ndarray:
+        """True tool tip position (3,), mm, for commanded joints `q_cmd`."""
+        return fk(self.true_joints(q_cmd), self._w.geom)[:3, 3]
+
+    def command_for(self, q_true: np.ndarray, target_mm: np.ndarray | None = None) -> np.ndarray:
+        """Commanded joints (4,) whose pulses realise true joints `q_true` best; with
+        `target_mm` (3,), the pulse combination (each joint +-1 us) putting the tip nearest
+        to it. Raises PulseRangeError/UnreachableError if a joint leaves its range."""
+        w = self._w
+        q_true = np.asarray(q_true, dtype=float)
+        base = np.array([angle_to_pulse(a, c) for a, c in zip(q_true, w.servo_true, strict=True)])
+        best = base
+        if target_mm is not None:
+            target = np.asarray(target_mm, dtype=float)
+            grid = np.array(np.meshgrid(*[[-1, 0, 1]] * 4, indexing="ij")).reshape(4, -1).T
+            errs = []
+            for d in grid:
+                p = base + d
+                qt = [pulse_to_angle(v, c) for v, c in zip(p, w.servo_true, strict=True)]
+                errs.append(np.linalg.norm(fk(np.array(qt), w.geom)[:3, 3] - target))
+            best = base + grid[int(np.argmin(errs))]
+        q_cmd = np.array([pulse_to_angle(p, c) for p, c in zip(best, w.servo_nominal, strict=True)])
+        bad = [
+            f"{n} {v:.2f}"
+            for n, v, (lo, hi) in zip(JOINTS, q_cmd, w.geom.limits_deg, strict=True)
+            if not lo <= v <= hi
+        ]
+        if bad:
+            raise UnreachableError("commanded joints outside the limits: " + ", ".join(bad))
+        return q_cmd
+
+    def grasp_target_joints(self) -> np.ndarray:
+        """Exact commanded joints (4,) putting the true tip on A's grasp point, pitch -90."""
+        gp = self.grasp_point()
+        return self.command_for(ik(gp, GRASP_PITCH_DEG, self._w.geom), gp)
+
+    def place_tip_target(self) -> np.ndarray:
+        """Where the tip must go (3,), mm, so A's grasp point lands on B's place point (the
+        held offset, turned with the base yaw, is compensated; none if A is not held)."""
+        w = self._w
+        target = w.place_point()
+        tip = target.copy()
+        if w.held:
+            for _ in range(8):
+                th1 = math.degrees(math.atan2(tip[1], tip[0]))
+                tip[:2] = target[:2] - rotation2(th1) @ w.held_offset
+            tip[2] = target[2] - w.held_dz - w.shapes["A"].height / 2.0
+        return tip
+
+    def place_target_joints(self) -> np.ndarray:
+        """Exact commanded joints (4,) that put A's grasp point on B's place point, pitch -90."""
+        tip = self.place_tip_target()
+        return self.command_for(ik(tip, GRASP_PITCH_DEG, self._w.geom), tip)
+
+    def tool_error_mm(self, q_cmd: np.ndarray, phase: str) -> float:
+        """Error (mm) of commanded joints `q_cmd`: phase "grasp": true tip to A's grasp point;
+        phase "place": the point that would land on B (A's grasp point if A is held, else the
+        tip) to B's place point."""
+        tip = self.tip_of(q_cmd)
+        if phase == "grasp":
+            return float(np.linalg.norm(tip - self.grasp_point()))
+        if phase == "place":
+            w = self._w
+            p = tip
+            if w.held:
+                qt = self.true_joints(q_cmd)
+                p = tip.copy()
+                p[:2] = tip[:2] + rotation2(float(qt[0])) @ w.held_offset
+            return float(np.linalg.norm(p - self.place_point()))
+        raise ValueError(f"phase must be 'grasp' or 'place', got {phase!r}")
+
+    def assembly_error_mm(self) -> float:
+        """Horizontal distance (mm) of A's grasp point from B's centre."""
+        a, b = self._w.poses["A"], self._w.poses["B"]
+        return float(math.hypot(a.x - b.x, a.y - b.y))
+
+    def assembled(self) -> bool:
+        """True when A rests in B's hole with its grasp point within the assembly tolerance."""
+        w = self._w
+        if w.held or "A" not in w.poses or "B" not in w.poses:
+            return False
+        a = w.poses["A"]
+        return (
+            a.z == 0.0
+            and self.assembly_error_mm() <= w.config.tolerances.assembly_mm
+            and (_inside_hole(w))
+        )
+
+
+def _inside_hole(w: _World) -> bool:
+    pts = to_world(w.shapes["A"].loops[0], w.poses["A"])
+    hole = to_world(w.shapes["B"].loops[1], w.poses["B"])
+    return all(point_in_polygon(p, hole) for p in pts)
+
+
+# --------------------------------------------------------------------------- teacher
+
+
+class SimTeacher:
+    """The oracle teacher: IK on the truth, compensating the true servo offsets, with an
+    optional human-like error (a seeded horizontal offset, `error_mm` standard deviation per
+    axis). The learner's only door to the truth."""
+
+    def __init__(self, world: _World, error_mm: float = 0.0, seed: int = 0) -> None:
+        if not math.isfinite(error_mm) or error_mm < 0:
+            raise ValueError(f"error_mm must be >= 0, got {error_mm}")
+        self._w = world
+        self.error_mm = float(error_mm)
+        self._rng = np.random.default_rng(seed)
+
+    def _noisy(self, target: np.ndarray) -> np.ndarray:
+        if self.error_mm > 0:
+            target = target.copy()
+            target[:2] += self._rng.normal(0.0, self.error_mm, size=2)
+        return target
+
+    @staticmethod
+    def _name(part: Any, default: str) -> str:
+        name = getattr(part, "name", part if part is not None else default)
+        if name not in ("A", "B", "C"):
+            raise ValueError(f"part must be 'A', 'B' or 'C', got {part!r}")
+        return str(name)
+
+    def grasp_joints(self, part: Any = "A") -> np.ndarray:
+        """Commanded joints (4,), degrees, that grasp part A as it lies now (pitch -90)."""
+        if self._name(part, "A") != "A":
+            raise ValueError(f"only part A can be grasped, got {part!r}")
+        truth = SimTruth(self._w)
+        target = self._noisy(truth.grasp_point())
+        return truth.command_for(ik(target, GRASP_PITCH_DEG, self._w.geom), target)
+
+    def place_joints(self, part: Any = "B") -> np.ndarray:
+        """Commanded joints (4,), degrees, that put the held A on part B (compensating how
+        A sits in the gripper; if A is not held, the tip goes over B's centre)."""
+        if self._name(part, "B") != "B":
+            raise ValueError(f"A is placed on part B, got {part!r}")
+        truth = SimTruth(self._w)
+        target = self._noisy(truth.place_tip_target())
+        return truth.command_for(ik(target, GRASP_PITCH_DEG, self._w.geom), target)
+
+
+# --------------------------------------------------------------------------- the cell
+
+
+def _as_pose(name: str, value: Any) -> PartPose:
+    if isinstance(value, PartPose):
+        return value
+    try:
+        vals = [float(v) for v in value]
+    except TypeError:
+        raise TypeError(f"pose of {name} must be a PartPose or (x, y[, yaw_deg])") from None
+    if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"pose of {name} must be 2 or 3 finite numbers, got {value!r}")
+    return PartPose(*vals)
+
+
+class SimCell:
+    """The simulated cell: `.arm` (SimArm), `.camera` (SimCamera), `.teacher` (SimTeacher),
+    `.truth` (SimTruth, evaluation only) and `.nominal_camera` (the nominal calibration a
+    geometric baseline may use).
+
+    `seed` fixes the hidden truth (true camera, servo offsets, sensor noise, teacher error)
+    and the first scene; `reset(seed)` lays out a new scene with the arm at home.
+    """
+
+    def __init__(
+        self,
+        config: CellConfig | None = None,
+        seed: int = 0,
+        *,
+        teacher_error_mm: float = 0.0,
+        with_c: bool = False,
+    ) -> None:
+        cfg = config if config is not None else CellConfig()
+        if not isinstance(cfg, CellConfig):
+            raise TypeError(f"config must be a CellConfig, got {type(cfg).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+            raise TypeError(f"seed must be an int, got {seed!r}")
+        self.config = cfg
+        self.seed = int(seed)
+        s_cam, s_servo, s_noise, s_teach = np.random.SeedSequence(self.seed).generate_state(4)
+        nominal = cfg.servo_list()
+        rng = np.random.default_rng(s_servo)
+        m = cfg.sim.servo_offset_max_deg
+        true = tuple(
+            replace(c, offset_deg=c.offset_deg + float(rng.uniform(-m, m))) for c in nominal
+        )
+        true_cam = CameraModel.perturbed(cfg.camera, cfg.sim, int(s_cam))
+        self._w = _World(
+            config=cfg,
+            shapes=part_shapes(cfg.parts),
+            true_camera=true_cam,
+            servo_nominal=nominal,
+            servo_true=true,
+            renderer=Renderer(true_cam, cfg.sim.noise_sigma, int(s_noise)),
+            cell_seed=self.seed,
+        )
+        self.nominal_camera = CameraModel.from_config(cfg.camera)
+        self.arm = SimArm(self._w)
+        self.camera = SimCamera(self._w)
+        self.teacher = SimTeacher(self._w, teacher_error_mm, int(s_teach))
+        self.truth = SimTruth(self._w)
+        self.with_c = bool(with_c)
+        self._scene_rng = np.random.default_rng(self.seed)
+        self.reset(self.seed)
+
+    def reset(
+        self,
+        seed: int | None = None,
+        poses: Mapping[str, Any] | None = None,
+        *,
+        with_c: bool | None = None,
+    ) -> None:
+        """New scene, arm at home with the gripper open and empty.
+
+        seed: the scene's seed (None: continue from the previous one). poses: optional
+        {"A": PartPose | (x, y, yaw_deg), "B": ..., ["C": ...]} in world mm/degrees (A's
+        origin is its grasp point); checked (reachable, in view, apart), SceneError if not.
+        Random scenes: A anywhere reachable in view with yaw `a_yaw_centre_deg` +-
+        `a_yaw_range_deg`, B likewise (yaw 0), C (if `with_c`) anywhere in view.
+        """
+        w = self._w
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+                raise TypeError(f"seed must be an int or None, got {seed!r}")
+            self._scene_rng = np.random.default_rng(int(seed))
+            w.scene_seed = int(seed)
+        else:
+            w.scene_seed = int(self._scene_rng.integers(0, 2**31))
+        use_c = self.with_c if with_c is None else bool(with_c)
+        w.held = False
+        w.gripper_closed = False
+        w.frames = 0
+        w.rng = np.random.default_rng([self.seed, w.scene_seed, 1])
+        if poses is not None:
+            given = {str(k): _as_pose(str(k), v) for k, v in poses.items()}
+            unknown = sorted(set(given) - {"A", "B", "C"})
+            if unknown or "A" not in given or "B" not in given:
+                raise SceneError(f"poses must give A and B (and optionally C), got {sorted(given)}")
+            problem = self._scene_problem(given)
+            if problem:
+                raise SceneError(f"poses refused: {problem}")
+            w.poses = dict(given)
+        else:
+            w.poses = self._sample_scene(self._scene_rng, use_c)
+        self.arm._closed = False
+        self.arm.move(np.asarray(w.geom.home_deg, dtype=float))
+
+    # ---- scene checks
+    def _footprint_px(self, name: str, pose: PartPose) -> np.ndarray:
+        shape = self._w.shapes[name]
+        lp = to_world(shape.loops[0], pose)
+        pts = np.vstack(
+            [
+                np.column_stack([lp, np.full(len(lp), pose.z)]),
+                np.column_stack([lp, np.full(len(lp), pose.z + shape.height)]),
+            ]
+        )
+        return self._w.true_camera.project(pts)
+
+    def _reach_problem(self, target: np.ndarray) -> str:
+        try:
+            q = ik(target, GRASP_PITCH_DEG, self._w.geom)
+            q_cmd = self.truth.command_for(q)
+            joints_to_pulses(q_cmd, self._w.servo_nominal)
+        except EmpirobotError as exc:
+            return str(exc)
+        return ""
+
+    def _scene_problem(self, poses: dict[str, PartPose]) -> str:
+        w = self._w
+        margin = w.config.sim.border_margin_px
+        for name, pose in poses.items():
+            uv = self._footprint_px(name, pose)
+            if not np.all(w.true_camera.in_view(uv, margin)):
+                return f"part {name} at ({pose.x:.1f}, {pose.y:.1f}) is not fully in view"
+        names = sorted(poses)
+        for i, n1 in enumerate(names):
+            for n2 in names[i + 1 :]:
+                p1, p2 = poses[n1], poses[n2]
+                r = w.shapes[n1].radius + w.shapes[n2].radius + w.config.sim.min_gap_mm
+                if math.hypot(p1.x - p2.x, p1.y - p2.y) < r:
+                    return f"parts {n1} and {n2} are closer than {r:.1f} mm"
+        parts = w.config.parts
+        a, b = poses["A"], poses["B"]
+        problem = self._reach_problem(np.array([a.x, a.y, a.z + parts.a_height_mm / 2]))
+        if problem:
+            return f"A's grasp point is unreachable: {problem}"
+        place = np.array([b.x, b.y, b.z + parts.b_height_mm + parts.a_height_mm / 2])
+        problem = self._reach_problem(place + np.array([0.0, 0.0, parts.place_clearance_mm]))
+        if problem:
+            return f"B's place point is unreachable: {problem}"
+        return ""
+
+    def _sample_scene(self, rng: np.random.Generator, use_c: bool) -> dict[str, PartPose]:
+        w = self._w
+        cam = w.true_camera
+        corners = np.array([[0, 0], [cam.width - 1, 0], [0, cam.height - 1],
+                            [cam.width - 1, cam.height - 1]], dtype=float)  # fmt: skip
+        xy = cam.pixel_to_plane(corners, 0.0)[:, :2]
+        lo, hi = xy.min(0), xy.max(0)
+        sim = w.config.sim
+        last = ""
+        for _ in range(5000):
+            poses = {
+                "A": PartPose(
+                    *rng.uniform(lo, hi),
+                    yaw_deg=float(sim.a_yaw_centre_deg + rng.uniform(-1, 1) * sim.a_yaw_range_deg),
+                ),
+                "B": PartPose(*rng.uniform(lo, hi)),
+            }
+            if use_c:
+                poses["C"] = PartPose(*rng.uniform(lo, hi), yaw_deg=float(rng.uniform(-180, 180)))
+            last = self._scene_problem(poses)
+            if not last:
+                return {
+                    k: PartPose(float(v.x), float(v.y), v.yaw_deg, v.z) for k, v in poses.items()
+                }
+        raise SceneError(f"could not lay out a scene in 5000 tries (last problem: {last})")
+
+    # ---- lifetime
+    def close(self) -> None:
+        """Close the arm and camera; idempotent."""
+        self.arm.close()
+        self.camera.close()
+
+    def __enter__(self) -> SimCell:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
