@@ -292,3 +292,18 @@ def test_bad_input_raises_clear_errors() -> None:
     fitted = BPNet(epochs=1).fit(X, Y)
     with pytest.raises(ValueError, match="inputs"):
         fitted.predict(X[:, :2])
+
+
+@pytest.mark.parametrize("output", ["linear", "sigmoid"])
+@pytest.mark.parametrize("layers", [(3, 6, 5, 4), (2, 4), (4, 7, 2)])
+def test_structured_normal_equations_match_jacobian(output: str, layers: tuple) -> None:
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(9, layers[0]))
+    Y = rng.uniform(0.1, 0.9, size=(9, layers[-1]))
+    net = BPNet(layers, activation="tanh", output=output, scale=False)
+    theta = net._init_theta(rng) + rng.normal(scale=0.3, size=net.n_params_)
+    r, J = net._residuals_jacobian(theta, X, Y)
+    A, g, sse = net._normal_equations(theta, X, Y)
+    np.testing.assert_allclose(A, J.T @ J, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(g, J.T @ r, rtol=1e-12, atol=1e-12)
+    assert sse == pytest.approx(float(r @ r), rel=1e-12)

@@ -42,6 +42,7 @@ MODEL_VERSION = 1
 ACTIVATIONS = ("sigmoid", "tanh", "relu", "linear")
 OUTPUTS = ("linear", "sigmoid")
 OPTIMIZERS = ("delta", "lm")
+DEFAULT_EPOCHS = {"delta": 20000, "lm": 100}
 _SIGMOID_LO, _SIGMOID_HI = 0.1, 0.9  # sigmoid outputs: targets scaled into [0.1, 0.9]
 
 Callback = Callable[[int, float], bool | None]
@@ -125,7 +126,8 @@ class BPNet:
         form).
     optimizer : "delta" (generalised delta rule with momentum) or "lm" (Levenberg-Marquardt).
     learning_rate, momentum : the delta rule's eta and alpha.
-    epochs : passes over the data for "delta"; maximum iterations for "lm".
+    epochs : passes over the data for "delta"; maximum iterations for "lm". None (default)
+        means 20000 for "delta" (the paper's count) and 100 for "lm".
     batch : "full" (one update per epoch), "online" (one per sample) or a mini-batch size.
     tol : stop once the training MSE (scaled units) is <= tol.
     alpha : L2 penalty on the weights (not biases).
@@ -143,7 +145,7 @@ class BPNet:
         optimizer: str = "delta",
         learning_rate: float = 0.2,
         momentum: float = 0.9,
-        epochs: int = 20000,
+        epochs: int | None = None,
         batch: str | int = "full",
         tol: float = 0.0,
         alpha: float = 0.0,
@@ -176,7 +178,7 @@ class BPNet:
             "optimizer": self.optimizer,
             "learning_rate": float(self.learning_rate),
             "momentum": float(self.momentum),
-            "epochs": int(self.epochs),
+            "epochs": None if self.epochs is None else int(self.epochs),
             "batch": self.batch,
             "tol": float(self.tol),
             "alpha": float(self.alpha),
@@ -194,7 +196,9 @@ class BPNet:
             raise ValueError(f"output must be one of {OUTPUTS}, got {self.output!r}")
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
-        if not (isinstance(self.epochs, int | np.integer) and self.epochs >= 0):
+        if self.epochs is not None and not (
+            isinstance(self.epochs, int | np.integer) and self.epochs >= 0
+        ):
             raise ValueError(f"epochs must be an integer >= 0, got {self.epochs!r}")
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ValueError(f"learning_rate must be > 0, got {self.learning_rate}")
@@ -210,6 +214,11 @@ class BPNet:
             and self.batch >= 1
         ):
             raise ValueError(f"batch must be 'full', 'online' or an int >= 1, got {self.batch!r}")
+
+    def _resolved_epochs(self) -> int:
+        if self.epochs is None:
+            return DEFAULT_EPOCHS[self.optimizer]
+        return int(self.epochs)
 
     # ----------------------------------------------------------------- layout
 
@@ -456,6 +465,56 @@ class BPNet:
         out = acts[-1] if Ys is None else acts[-1] - Ys
         return out.reshape(-1), J.reshape(n * k, -1)
 
+    def _normal_equations(
+        self, theta: np.ndarray, Xs: np.ndarray, Ys: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """J'J (n_params, n_params), J'r (n_params,) and |r|^2 for the data residuals, using
+        the output layer's structure: residual (n, k) depends on the last layer's column k
+        only, so its J'J block is block-diagonal and never formed from zeros. Same result as
+        `_residuals_jacobian` (checked in the tests), about twice as fast."""
+        acts = self._forward(theta, Xs)
+        views = self._views(theta)
+        n, k = acts[-1].shape
+        e = acts[-1] - Ys
+        fo = np.empty_like(e)
+        _derivative(self.output, acts[-1], fo)
+        a = np.concatenate([acts[-2], np.ones((n, 1))], axis=1)  # (n, h + 1)
+        h1 = a.shape[1]
+        p = self.n_params_
+        p_h = p - h1 * k
+        A = np.zeros((p, p))
+        g = np.zeros(p)
+        # last layer: params (i, j) at p_h + i k + j
+        fr = fo * e
+        g[p_h:] = (a.T @ fr).reshape(-1)
+        LL = A[p_h:, p_h:].reshape(h1, k, h1, k)
+        for j in range(k):
+            LL[:, j, :, j] = (a * (fo[:, j, None] ** 2)).T @ a
+        if p_h:
+            H = np.empty((n, k, p_h))
+            offs = np.cumsum([0] + [r * c for r, c in self._shapes()[:-1]])
+            fp = np.empty_like(acts[-2])
+            _derivative(self.activation, acts[-2], fp)
+            D = fo[:, :, None] * views[-1][:-1].T[None, :, :] * fp[:, None, :]
+            for i in range(len(views) - 2, -1, -1):
+                ai = acts[i]
+                r, c = views[i].shape
+                blk = H[:, :, offs[i] : offs[i + 1]].reshape(n, k, r, c)
+                np.multiply(ai[:, None, :, None], D[:, :, None, :], out=blk[:, :, :-1, :])
+                blk[:, :, -1, :] = D
+                if i > 0:
+                    fpi = np.empty_like(ai)
+                    _derivative(self.activation, ai, fpi)
+                    D = (D @ views[i][:-1].T) * fpi[:, None, :]
+            H2 = H.reshape(n * k, p_h)
+            A[:p_h, :p_h] = H2.T @ H2
+            g[:p_h] = H2.T @ e.reshape(-1)
+            HL = A[:p_h, p_h:].reshape(p_h, h1, k)
+            for j in range(k):
+                HL[:, :, j] = (H[:, j, :] * fo[:, j, None]).T @ a
+            A[p_h:, :p_h] = A[:p_h, p_h:].T
+        return A, g, float(np.vdot(e, e))
+
     # ----------------------------------------------------------------- fit
 
     def fit(
@@ -652,7 +711,7 @@ class BPNet:
             return prev if ok else checkpoint
 
         try:
-            for epoch in range(start, start + int(self.epochs)):
+            for epoch in range(start, start + self._resolved_epochs()):
                 if bs == n:
                     mse = step(Xs, Ys) * denom
                 else:
@@ -692,37 +751,43 @@ class BPNet:
     ) -> None:
         """Levenberg-Marquardt with Nielsen's damping update (Madsen, Nielsen & Tingleff,
         "Methods for non-linear least squares problems", 2004, alg. 3.16), on
-        F = 1/2 |r|^2 with r = [e; sqrt(alpha) W]."""
+        F = 1/2 |e|^2 + alpha/2 |W|^2. Solves (J'J + alpha M + mu I) h = -g; with fewer
+        residuals than parameters (and alpha = 0) the equivalent dual form
+        h = -J' (J J' + mu I)^-1 r, which is smaller."""
         theta = self.theta_
         n, k = Ys.shape
         p = theta.size
-        sq_alpha = math.sqrt(self.alpha)
+        alpha = float(self.alpha)
         mask = self._weight_mask()
+        dual = alpha == 0.0 and n * k < p
 
-        def resid_jac(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            r, J = self._residuals_jacobian(th, Xs, Ys)
-            if self.alpha > 0:
-                r = np.concatenate([r, sq_alpha * mask * th])
-                J = np.vstack([J, np.diag(sq_alpha * mask)])
-            return r, J
+        def system(th: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+            """(matrix, gradient, J or None, F, mse) at th."""
+            if dual:
+                r, J = self._residuals_jacobian(th, Xs, Ys)
+                sse = float(np.vdot(r, r))
+                return J @ J.T, J.T @ r, (J, r), 0.5 * sse, sse / (n * k)
+            M, gg, sse = self._normal_equations(th, Xs, Ys)
+            if alpha > 0:
+                M[np.diag_indices(p)] += alpha * mask
+                gg += alpha * mask * th
+            pen = alpha * float(np.sum((mask * th) ** 2))
+            return M, gg, None, 0.5 * (sse + pen), sse / (n * k)
 
         def cost(th: np.ndarray) -> tuple[float, float]:
             e = self._forward(th, Xs)[-1] - Ys
             sse = float(np.vdot(e, e))
-            pen = self.alpha * float(np.sum((mask * th) ** 2))
+            pen = alpha * float(np.sum((mask * th) ** 2))
             return 0.5 * (sse + pen), sse / (n * k)
 
-        r, J = resid_jac(theta)
-        F = 0.5 * float(np.vdot(r, r))
-        mse = float(np.vdot(r[: n * k], r[: n * k])) / (n * k)
-        dual = J.shape[0] < p
-        A = J @ J.T if dual else J.T @ J
-        g = J.T @ r
+        A, g, Jr, F, mse = system(theta)
         mu = 1e-3 * float(np.max(np.diag(A))) if A.size else 1e-3
+        mu = max(mu, 1e-12)
         nu = 2.0
         eye = np.eye(A.shape[0])
         start = len(curve)
-        for it in range(start, start + int(self.epochs)):
+        F_new = math.inf
+        for it in range(start, start + self._resolved_epochs()):
             if not math.isfinite(mse):
                 raise self._diverged(it, mse, theta)
             curve.append(mse)
@@ -733,28 +798,25 @@ class BPNet:
                 self.stop_reason_ = "gradient"
                 break
             try:
-                if dual:
-                    h = -(J.T @ np.linalg.solve(A + mu * eye, r))
+                if Jr is not None:
+                    h = -(Jr[0].T @ np.linalg.solve(A + mu * eye, Jr[1]))
                 else:
                     h = -np.linalg.solve(A + mu * eye, g)
             except np.linalg.LinAlgError:
                 h = None
+            rho = -1.0
             if h is not None and np.isfinite(h).all():
                 if float(np.linalg.norm(h)) <= 1e-12 * (float(np.linalg.norm(theta)) + 1e-12):
                     self.stop_reason_ = "step"
                     break
                 th_new = theta + h
-                F_new, mse_new = cost(th_new)
+                F_new, _ = cost(th_new)
                 pred = 0.5 * float(h @ (mu * h - g))  # L(0) - L(h) > 0
-                rho = (F - F_new) / pred if pred > 0 else -1.0
-            else:
-                rho = -1.0
-            if rho > 0 and math.isfinite(F_new):
+                if pred > 0 and math.isfinite(F_new):
+                    rho = (F - F_new) / pred
+            if rho > 0:
                 theta[:] = th_new
-                F, mse = F_new, mse_new
-                r, J = resid_jac(theta)
-                A = J @ J.T if dual else J.T @ J
-                g = J.T @ r
+                A, g, Jr, F, mse = system(theta)
                 mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
                 nu = 2.0
             else:
