@@ -98,7 +98,8 @@ class Renderer:
         for b, t in zip(bottoms, tops, strict=True):
             b2, t2 = np.roll(b, -1, axis=0), np.roll(t, -1, axis=0)
             quads.extend(self._px(np.stack([b[i], b2[i], t2[i], t[i]])) for i in range(len(b)))
-        cv2.fillPoly(img, quads, side_c, lineType=cv2.LINE_AA, shift=SHIFT)
+        for quad in quads:  # one call each: one call fills overlapping polygons even-odd
+            cv2.fillConvexPoly(img, quad, side_c, lineType=cv2.LINE_AA, shift=SHIFT)
         cv2.fillPoly(img, [self._px(t) for t in tops], top_c, lineType=cv2.LINE_AA, shift=SHIFT)
 
     def _visible(self, pts_mm: np.ndarray) -> bool:
