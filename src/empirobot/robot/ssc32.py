@@ -456,10 +456,16 @@ class SSC32Arm:
 
     def move_pulses(self, pulses: Mapping[int, int], *, seconds: float = 1.0) -> None:
         """A raw group move (channel -> us) in `seconds`, checked against 500..2500 us and
-        waited for; no joint limits, no speed limit (used by calibrate)."""
+        waited for; no joint limits, no speed limit (used by calibrate). joints() follows
+        the joint channels moved (through the current calibration)."""
+        from empirobot.robot.servo import pulse_to_angle
+
         cmd = move_command(pulses, time_ms=round(_check_seconds(seconds) * 1000))
         self._port()
         self._write(cmd)
+        for j, (ch, cal) in enumerate(zip(self.channels, self.servos, strict=True)):
+            if ch in pulses:
+                self._q[j] = pulse_to_angle(pulses[ch], cal)
         self.wait(seconds)
 
     # -- the Arm protocol ----------------------------------------------------------------
@@ -528,9 +534,9 @@ class SSC32Arm:
         self.wait(self.gripper_seconds)
 
     def home(self) -> None:
-        """Go to the home pose (cell.toml [arm] home_deg) and open the gripper."""
-        self.move(self.home_deg, seconds=self.home_seconds)
+        """Open the gripper, then go to the home pose (cell.toml [arm] home_deg)."""
         self.grip(False)
+        self.move(self.home_deg, seconds=self.home_seconds)
 
 
 def _check_seconds(seconds: Any) -> float:

@@ -56,7 +56,8 @@ class FakeSSC32:
 
     mode: one of MODES; time_scale multiplies every move's duration (1.0 = as commanded);
     slow_factor, reply_delay_s: used in "slow" mode; clock: seconds, monotonic.
-    `lines` records every command line received (str, without the CR).
+    `lines` records every command line received (str, without the CR); `on_line`, if
+    given, is called with each.
     """
 
     def __init__(
@@ -68,6 +69,7 @@ class FakeSSC32:
         slow_factor: float = 3.0,
         reply_delay_s: float = 0.02,
         clock: Callable[[], float] = time.monotonic,
+        on_line: Callable[[str], None] | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -77,6 +79,7 @@ class FakeSSC32:
         self.slow_factor = float(slow_factor)
         self.reply_delay_s = float(reply_delay_s)
         self.clock = clock
+        self.on_line = on_line
         self.servos = [_Servo() for _ in range(32)]
         self.lines: list[str] = []
         self.stops: list[int] = []
@@ -117,7 +120,10 @@ class FakeSSC32:
         return out
 
     def _line(self, line: bytes) -> bytes:
-        self.lines.append(line.decode("ascii", "replace"))
+        text = line.decode("ascii", "replace")
+        self.lines.append(text)
+        if self.on_line is not None:
+            self.on_line(text)
         if self.mode == "dead":
             return b""
         now = self.clock()
@@ -278,3 +284,37 @@ class FakeConnection:
 
     def close(self) -> None:
         self.is_open = False
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m empirobot.robot.ssc32_emulator [--mode M] [--link PATH]``: serve a fake
+    board on a pty, print its path (and make PATH a symlink to it), run until Ctrl-C."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--mode", choices=MODES, default="normal")
+    ap.add_argument("--link", help="also make this path a symlink to the pty")
+    ap.add_argument("--verbose", action="store_true", help="print every command received")
+    args = ap.parse_args(argv)
+    show = (lambda ln: print(f"  <- {ln}", flush=True)) if args.verbose else None
+    board = FakeSSC32(args.mode, on_line=show)
+    path = board.serve_pty()
+    if args.link:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(args.link)
+        os.symlink(path, args.link)
+    print(f"fake SSC-32 ({args.mode}) on {path}", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        board.close()
+        if args.link:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(args.link)
+
+
+if __name__ == "__main__":
+    main()
