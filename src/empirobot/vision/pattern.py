@@ -13,7 +13,9 @@ blob's shape and size, never on its position or rotation, and no pixel is cut of
 clipped at the subfield's edge.
 
 The subfield is centred on the sub-pixel centroid: cell (i, j) (row, column) samples the
-image at centroid + scale * R @ (j - 39.5, i - 39.5), where R rotates by `rotate_deg`.
+image at centroid + scale * R @ (j - 39.5, i - 39.5), where R rotates by `rotate_deg`;
+when the pattern is neither turned nor scaled the centre is moved (< 1/2 pixel) onto the
+pixel grid, so each cell is exactly one pixel.
 With rotate_deg = the blob's heading (or theta), the blob's axis lies along +x (pattern
 columns to the right) whatever its orientation in the image.
 """
@@ -72,6 +74,10 @@ def blob_pattern(
     #             -> reduced source q = (p - o + 0.5) / step - 0.5
     bx = (centroid[0] - ox + 0.5) / step - 0.5 - (c - s) * half
     by = (centroid[1] - oy + 0.5) / step - 0.5 - (s + c) * half
+    if rotate_deg == 0.0 and k == 1.0:
+        # An unturned, unscaled copy samples whole pixels: the centre moves by < 1/2 pixel
+        # to the pixel grid, and every pixel is copied exactly (area preserved).
+        bx, by = float(round(bx)), float(round(by))
     M = np.array([[c, -s, bx], [s, c, by]])
     out = cv2.warpAffine(
         src,
