@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet")
+GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim")
 
 
 def register_all(app: typer.Typer) -> None:
