@@ -61,18 +61,17 @@ def _fmt(value: float, digits: int = 2) -> str:
     return "undef" if math.isnan(value) else f"{value:.{digits}f}"
 
 
-def _table(path: Path, shape: tuple[int, ...], percept) -> object:  # -> rich.table.Table
+def _summary(path: Path, shape: tuple[int, ...], percept) -> str:
+    h, w = shape[:2]
+    n = len(percept.blobs)
+    return f"{path}: {w} x {h} px, threshold {percept.threshold}, {n} blob{'s' * (n != 1)}"
+
+
+def _table(percept) -> object:  # -> rich.table.Table
     from rich import box
     from rich.table import Table
 
-    h, w = shape[:2]
-    n = len(percept.blobs)
-    table = Table(
-        title=f"{path}: {w} x {h} px, threshold {percept.threshold}, {n} blob{'s' * (n != 1)}",
-        title_justify="left",
-        box=box.SIMPLE_HEAD,
-        pad_edge=False,
-    )
+    table = Table(box=box.SIMPLE_HEAD, pad_edge=False)
     for name in ("#", "area", "Kx", "Ky", "Ix", "Iy", "Ixy", "theta°", "heading°"):
         table.add_column(name, justify="right", no_wrap=True)
     if any(b.touches_border for b in percept.blobs):
@@ -171,8 +170,10 @@ def register(app: typer.Typer) -> None:
                 }
                 typer.echo(json.dumps(record))
             else:
-                out_console.print(_table(path, image.shape, percept))
-                if not percept.blobs:
+                out_console.print(_summary(path, image.shape, percept), soft_wrap=True)
+                if percept.blobs:
+                    out_console.print(_table(percept))
+                else:
                     out_console.print("  no blobs (nothing stands out from the table)")
                 if out is not None:
                     out_console.print(f"  wrote {out}")
