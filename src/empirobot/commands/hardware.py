@@ -20,6 +20,8 @@ import typer
 
 from empirobot.commands._common import console, user_errors
 
+LINE_END = "\x00"  # scripted input: the end of a non-empty line (not a key)
+
 PortOpt = Annotated[
     str | None, typer.Option("--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0 or COM3")
 ]
@@ -61,7 +63,7 @@ def key_reader(stream: Any = None) -> Iterator[Iterator[str]]:
     A terminal is put in cbreak mode (keys arrive at once, unechoed; Ctrl-C still raises
     KeyboardInterrupt) and restored afterwards; arrow keys become + - (up/down) and > <
     (right/left), Enter becomes "\\n". Anything else is read line by line, each character a
-    key, with "\\n" at each line's end; the end of input gives "q".
+    key, then LINE_END ("\\n" for an empty line: Enter alone); the end of input gives "q".
     """
     stream = sys.stdin if stream is None else stream
     try:
@@ -73,8 +75,9 @@ def key_reader(stream: Any = None) -> Iterator[Iterator[str]]:
 
         def lines() -> Iterator[str]:
             for line in stream:
-                yield from line.rstrip("\r\n")
-                yield "\n"
+                text = line.rstrip("\r\n")
+                yield from text
+                yield LINE_END if text else "\n"
             while True:
                 yield "q"
 
@@ -444,7 +447,7 @@ def teach_cmd(
                 else:
                     con.print(screen())
                     for key in keys:
-                        if key == "\n":
+                        if key in (LINE_END, "\n"):
                             con.print(screen())
                             continue
                         if not teach_keys(state, key, arm, camera, config, save):
@@ -558,8 +561,14 @@ def doctor_camera(camera: Any, config: Any) -> list[Check]:
         problems.append(f"{border} region(s) touch the image border (table edge, shadows?)")
     if near > 5:
         problems.append("many pixels sit near the threshold: more light or contrast")
-    if abs(otsu - t) > 50:
-        problems.append(f"the threshold is far from Otsu's {otsu}: set [perception] threshold")
+    if len(inside) < 2 and otsu != t:
+        alt = perceive(frame, threshold=otsu, object_is=p.object_is)
+        n_alt = sum(not b.touches_border for b in alt.blobs)
+        if n_alt >= 2:
+            problems.append(
+                f"threshold {otsu} (Otsu) finds {n_alt}: set threshold = {otsu} in the "
+                "perception section of cell.toml"
+            )
     checks.append(
         Check("threshold separates the parts", not problems, "; ".join([detail, *problems]))
     )
@@ -590,9 +599,11 @@ def doctor_cmd(
             checks += doctor_board(arm)
     if camera_spec is not None:
         checks += doctor_camera(make_camera(camera_spec, config=config), config)
+    from rich.markup import escape
+
     for c in checks:
         mark = {True: "[green]ok  [/]", False: "[red]FAIL[/]", None: "[yellow]note[/]"}[c.ok]
-        con.print(f"{mark} {c.name}: {c.detail}")
+        con.print(f"{mark} {escape(c.name)}: {escape(c.detail)}", soft_wrap=True)
     failed = [c for c in checks if c.ok is False]
     if failed:
         con.print(f"{len(failed)} check(s) failed")
@@ -621,6 +632,8 @@ def _jog_pulse(
     arm.move_pulses({ch: pulse}, seconds=1.5)
     con.print(f"{prompt}\n  channel {ch} at {pulse} us (+/- jog, f/c fine/coarse, Enter/r record)")
     for key in keys:
+        if key == LINE_END:
+            continue
         if key in ("\n", "r"):
             return pulse
         if key == "s":
