@@ -133,8 +133,8 @@ def test_assembly_seen_as_separate_blob_in_hole() -> None:
     assert _episode(cell)
     p = perceive(cell.camera.capture(), min_area=50)
     assert len(p.blobs) == 2  # A shows through B's hole as its own blob
-    a_uv = cell.truth.camera.project(cell.truth.grasp_point()[None])[0]
-    assert np.hypot(p.blobs[1].kx - a_uv[0], p.blobs[1].ky - a_uv[1]) < 15
+    a_uv = cell.truth.camera.project(cell.truth.centroid("A")[None])[0]
+    assert np.hypot(p.blobs[1].kx - a_uv[0], p.blobs[1].ky - a_uv[1]) < 2.0
 
 
 def test_grasp_window_and_carry() -> None:
@@ -244,7 +244,7 @@ def test_part_c_option_and_yaw_range() -> None:
     cell = SimCell(cfg, seed=0)
     for s in range(10):
         cell.reset(s)
-        assert abs(cell.truth.poses["A"].yaw_deg + 90.0) <= 10.0
+        assert abs(cell.truth.poses["A"].yaw_deg - 90.0) <= 10.0
 
 
 def test_hidden_truth_differs_from_nominal() -> None:

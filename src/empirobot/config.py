@@ -167,7 +167,9 @@ class SimConfig:
     camera_centre_error_px: float = 4.0
     camera_distortion_error: float = 0.03  # on k1
     noise_sigma: float = 2.0  # grey levels
-    a_yaw_centre_deg: float = -90.0  # world yaw of A's axis: -90 = head to the image right
+    # world yaw of A's axis (tail to head); 90: head to the image left, handle (the thin end,
+    # where perceive's heading points) to the right, so theta and heading are both near 0
+    a_yaw_centre_deg: float = 90.0
     a_yaw_range_deg: float = 75.0
     min_gap_mm: float = 8.0
     border_margin_px: float = 8.0

@@ -360,6 +360,15 @@ class SimTruth:
         """A's grasp point (3,), mm, world frame (on its axis, at half its height)."""
         return self._w.grasp_point()
 
+    def centroid(self, name: str) -> np.ndarray:
+        """A part's area centroid at half its height (3,), mm, world frame."""
+        w = self._w
+        if name not in w.poses:
+            raise ValueError(f"no part {name!r} in the scene (parts: {sorted(w.poses)})")
+        pose, shape = w.poses[name], w.shapes[name]
+        xy = to_world(shape.centroid[None, :], pose)[0]
+        return np.array([xy[0], xy[1], pose.z + shape.height / 2.0])
+
     def place_point(self) -> np.ndarray:
         """Where A's grasp point goes to assemble: B's centre at place height (3,), mm."""
         return self._w.place_point()
