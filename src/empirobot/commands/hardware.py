@@ -613,6 +613,12 @@ def doctor_cmd(
 
 # --------------------------------------------------------------------------- calibrate
 
+CAL_HINTS_45 = {
+    "base": "turned 45 deg counter-clockwise, seen from above",
+    "shoulder": "the upper arm leans 45 deg forward, toward the table",
+    "elbow": "the forearm points 45 deg down from its 0 deg pose",
+    "wrist": "the gripper points 45 deg down from the forearm's line",
+}
 CAL_HINTS = {
     "base": "the arm points straight ahead (along the table's middle)",
     "shoulder": "the upper arm is vertical",
@@ -630,7 +636,10 @@ def _jog_pulse(
 
     pulse, step = int(start), 20
     arm.move_pulses({ch: pulse}, seconds=1.5)
-    con.print(f"{prompt}\n  channel {ch} at {pulse} us (+/- jog, f/c fine/coarse, Enter/r record)")
+    con.print(
+        f"{prompt}\n  channel {ch} at {pulse} us (+/- jog {step} us, f/c fine/coarse, "
+        "Enter record, s skip, q quit)"
+    )
     for key in keys:
         if key == LINE_END:
             continue
@@ -683,7 +692,12 @@ def calibrate_joints(arm: Any, config: Any, keys: Iterator[str], con: Any) -> di
         guess = p0 + cal.sign * cal.us_per_deg * 45.0
         guess = int(min(2500, max(500, round(guess))))
         p45 = _jog_pulse(
-            arm, cal.channel, guess, keys, con, f"  now jog until {name} is at +45 deg"
+            arm,
+            cal.channel,
+            guess,
+            keys,
+            con,
+            f"  now jog until {name} is at +45 deg: {CAL_HINTS_45[name]}",
         )
         if p45 is None:
             con.print(f"  {name} skipped: calibration kept")

@@ -9,8 +9,11 @@ EmpirobotError) that names the source.
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +36,20 @@ def _as_bgr(frame: np.ndarray, what: str) -> np.ndarray:
     if frame.ndim != 3 or frame.shape[2] != 3:
         raise CameraError(f"{what}: frame has shape {frame.shape}, expected H x W x 3")
     return np.ascontiguousarray(frame)
+
+
+@contextlib.contextmanager
+def _quiet_opencv(cv2: Any) -> Iterator[None]:
+    log = getattr(getattr(cv2, "utils", None), "logging", None)
+    if log is None or not hasattr(log, "getLogLevel"):
+        yield
+        return
+    old = log.getLogLevel()
+    log.setLogLevel(log.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        log.setLogLevel(old)
 
 
 class WebCamera:
@@ -79,7 +96,8 @@ class WebCamera:
         import cv2
 
         if self.is_device:
-            cap = cv2.VideoCapture(int(self.source))
+            with _quiet_opencv(cv2):  # a missing device is our error, not OpenCV's warnings
+                cap = cv2.VideoCapture(int(self.source))
         else:
             src = os.fspath(self.source)
             if "://" not in src and not Path(src).is_file():
