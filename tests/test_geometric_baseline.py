@@ -41,6 +41,23 @@ def test_true_calibration_error_below_half_a_millimetre() -> None:
     assert max(place) < 0.6, place
 
 
+def test_pulse_grid_option() -> None:
+    cell = SimCell(seed=1)
+    geo = GeometricController(
+        cell.truth.camera,
+        cell.config.arm,
+        cell.truth.servo_offsets_deg,
+        cell.config.parts,
+        servos=cell.config.servo_list(),
+    )
+    a, _ = _blobs(cell)
+    q = geo.grasp_joints(a)
+    # on the 1 us grid of the nominal calibration: the SSC-32 sends exactly these angles
+    k = cell.config.servos["base"].us_per_deg
+    np.testing.assert_allclose(np.round(q * k), q * k, atol=1e-6)
+    assert cell.truth.tool_error_mm(q, "grasp") < 0.5
+
+
 def test_true_calibration_assembles() -> None:
     cell = SimCell(seed=2)
     geo = GeometricController(

@@ -14,6 +14,7 @@ from empirobot.robot.kinematics import (
     ik,
     joint_positions,
     tool_pitch_deg,
+    tool_positions,
     within_limits,
 )
 
@@ -104,3 +105,9 @@ def test_check_limits_names_joint() -> None:
         check_limits(np.array([0.0, 0.0, 95.0, 0.0]), G)
     with pytest.raises(ValueError, match="shape"):
         fk(np.zeros(3), G)
+
+
+def test_tool_positions_matches_fk() -> None:
+    Q = np.random.default_rng(1).uniform(-90, 90, size=(50, 4))
+    expected = np.array([fk(q, G)[:3, 3] for q in Q])
+    np.testing.assert_allclose(tool_positions(Q, G), expected, atol=1e-9)

@@ -128,6 +128,15 @@ def test_teacher_episodes_succeed() -> None:
         assert cell.truth.assembly_error_mm() < 1.0
 
 
+def test_lynx6_cell_episodes_succeed() -> None:
+    from empirobot.config import ArmGeometry
+
+    cell = SimCell(CellConfig(arm=ArmGeometry.lynx6()), seed=0)
+    for seed in range(4):
+        cell.reset(seed)
+        assert _episode(cell), seed
+
+
 def test_assembly_seen_as_separate_blob_in_hole() -> None:
     cell = SimCell(seed=1)
     assert _episode(cell)

@@ -27,7 +27,7 @@ import numpy as np
 
 from empirobot.config import ArmGeometry, PartsConfig
 from empirobot.errors import EmpirobotError
-from empirobot.robot.kinematics import fk, ik
+from empirobot.robot.kinematics import ik, tool_positions
 from empirobot.robot.servo import angle_to_pulse, pulse_to_angle
 
 APPROACH_PITCH_DEG = -90.0
@@ -218,12 +218,17 @@ class GeometricController:
             [angle_to_pulse(a + o, c) for a, o, c in
              zip(q, self.servo_offsets_deg, cals, strict=True)]
         )  # fmt: skip
-        best, best_err = base, np.inf
-        for d in np.array(np.meshgrid(*[[-1, 0, 1]] * 4, indexing="ij")).reshape(4, -1).T:
-            cmd = np.array([pulse_to_angle(p, c) for p, c in zip(base + d, cals, strict=True)])
-            err = np.linalg.norm(fk(cmd - self.servo_offsets_deg, self.arm)[:3, 3] - target)
-            if err < best_err:
-                best, best_err = base + d, err
+        steps = np.array(np.meshgrid(*[[-1, 0, 1]] * 4, indexing="ij")).reshape(4, -1).T
+        cands = base + steps
+        k, sg, o, cn = (np.array([getattr(c, n) for c in cals], dtype=float)
+                        for n in ("us_per_deg", "sign", "offset_deg", "centre_us"))  # fmt: skip
+        cmd = (cands - cn) / (sg * k) - o
+        err = np.linalg.norm(
+            tool_positions(cmd - self.servo_offsets_deg, self.arm) - target, axis=1
+        )
+        lim = np.asarray(self.arm.limits_deg, dtype=float)
+        err[~np.all((cmd >= lim[:, 0]) & (cmd <= lim[:, 1]), axis=1)] = np.inf
+        best = cands[int(np.argmin(err))]
         return np.array([pulse_to_angle(p, c) for p, c in zip(best, cals, strict=True)])
 
     def grasp_joints(self, blob_A: Any) -> np.ndarray:

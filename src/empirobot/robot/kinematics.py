@@ -94,6 +94,18 @@ def tool_position(q_deg: np.ndarray, geom: ArmGeometry) -> np.ndarray:
     return fk(q_deg, geom)[:3, 3]
 
 
+def tool_positions(q_deg: np.ndarray, geom: ArmGeometry) -> np.ndarray:
+    """Gripper tip positions (N, 3), mm, for many joint vectors (N, 4), degrees: the closed
+    form of `fk` (r = L1 sin th2 + L2 cos(th2 + th3) + L3 cos(th2 + th3 + th4),
+    z = base + L1 cos th2 - L2 sin(th2 + th3) - L3 sin(th2 + th3 + th4))."""
+    q = np.radians(np.asarray(q_deg, dtype=float).reshape(-1, len(JOINTS)))
+    t1, t2, t23, t234 = q[:, 0], q[:, 1], q[:, 1] + q[:, 2], q[:, 1] + q[:, 2] + q[:, 3]
+    L1, L2, L3 = geom.upper_arm_mm, geom.forearm_mm, geom.tool_mm
+    r = L1 * np.sin(t2) + L2 * np.cos(t23) + L3 * np.cos(t234)
+    z = geom.base_mm + L1 * np.cos(t2) - L2 * np.sin(t23) - L3 * np.sin(t234)
+    return np.column_stack([r * np.cos(t1), r * np.sin(t1), z])
+
+
 def tool_pitch_deg(q_deg: np.ndarray) -> float:
     """Approach pitch of the tool above the horizontal, degrees (-90 = straight down)."""
     q = _as_q(q_deg)

@@ -45,8 +45,14 @@ from empirobot.robot.kinematics import (
     joint_positions,
     limits_array,
     tool_pitch_deg,
+    tool_positions,
 )
-from empirobot.robot.servo import angle_to_pulse, joints_to_pulses, pulse_to_angle, pulses_to_joints
+from empirobot.robot.servo import (
+    PULSE_MAX_US,
+    PULSE_MIN_US,
+    joints_to_pulses,
+    pulses_to_joints,
+)
 from empirobot.sim.camera_model import CameraModel
 from empirobot.sim.parts import (
     PartPose,
@@ -62,6 +68,9 @@ from empirobot.sim.render import ArmView, Renderer
 GRASP_PITCH_DEG = -90.0
 FINGER_OPEN_MM = 30.0
 FINGER_CLOSED_MM = 4.0
+# the 81 pulse offsets (each joint -1, 0, +1 us) searched for the best pulse combination;
+# row 40 is (0, 0, 0, 0)
+_PULSE_STEPS = np.array(np.meshgrid(*[[-1, 0, 1]] * 4, indexing="ij")).reshape(4, -1).T
 
 
 class TableCollisionError(EmpirobotError):
@@ -387,26 +396,31 @@ class SimTruth:
         to it. Raises PulseRangeError/UnreachableError if a joint leaves its range."""
         w = self._w
         q_true = np.asarray(q_true, dtype=float)
-        base = np.array([angle_to_pulse(a, c) for a, c in zip(q_true, w.servo_true, strict=True)])
-        best = base
-        if target_mm is not None:
-            target = np.asarray(target_mm, dtype=float)
-            grid = np.array(np.meshgrid(*[[-1, 0, 1]] * 4, indexing="ij")).reshape(4, -1).T
-            errs = []
-            for d in grid:
-                p = base + d
-                qt = [pulse_to_angle(v, c) for v, c in zip(p, w.servo_true, strict=True)]
-                errs.append(np.linalg.norm(fk(np.array(qt), w.geom)[:3, 3] - target))
-            best = base + grid[int(np.argmin(errs))]
-        q_cmd = np.array([pulse_to_angle(p, c) for p, c in zip(best, w.servo_nominal, strict=True)])
-        bad = [
-            f"{n} {v:.2f}"
-            for n, v, (lo, hi) in zip(JOINTS, q_cmd, w.geom.limits_deg, strict=True)
-            if not lo <= v <= hi
-        ]
-        if bad:
-            raise UnreachableError("commanded joints outside the limits: " + ", ".join(bad))
-        return q_cmd
+        if q_true.shape != (4,) or not np.all(np.isfinite(q_true)):
+            raise ValueError(f"q_true must be 4 finite angles, got {q_true}")
+        kt, st, ot, ct = _cal_arrays(w.servo_true)
+        base = np.rint(ct + st * kt * (q_true + ot)).astype(int)  # true pulses, no range check
+        cands = base[None, :] + (_PULSE_STEPS if target_mm is not None else np.zeros((1, 4), int))
+        k, s, o, cn = _cal_arrays(w.servo_nominal)
+        cmd = (cands - cn) / (s * k) - o  # commanded angles that give these pulses exactly
+        lim = limits_array(w.geom)
+        ok = np.all((cmd >= lim[:, 0]) & (cmd <= lim[:, 1]), axis=1)
+        ok &= np.all((cands >= PULSE_MIN_US) & (cands <= PULSE_MAX_US), axis=1)
+        if not np.any(ok):
+            bad = [
+                f"{n} {v:.2f}"
+                for n, v, (lo, hi) in zip(JOINTS, cmd[len(cmd) // 2], lim, strict=True)
+                if not lo <= v <= hi
+            ]
+            raise UnreachableError(
+                "commanded joints outside the limits or pulse range: " + ", ".join(bad)
+            )
+        if target_mm is None:
+            return cmd[0]
+        q_reached = (cands - ct) / (st * kt) - ot
+        err = np.linalg.norm(tool_positions(q_reached, w.geom) - np.asarray(target_mm), axis=1)
+        err[~ok] = np.inf
+        return cmd[int(np.argmin(err))]
 
     def grasp_target_joints(self) -> np.ndarray:
         """Exact commanded joints (4,) putting the true tip on A's grasp point, pitch -90."""
@@ -464,6 +478,14 @@ class SimTruth:
             and self.assembly_error_mm() <= w.config.tolerances.assembly_mm
             and (_inside_hole(w))
         )
+
+
+def _cal_arrays(cals: tuple[ServoCalibration, ...]) -> tuple[np.ndarray, ...]:
+    """us_per_deg, sign, offset_deg, centre_us of the four servos as arrays (4,)."""
+    return tuple(
+        np.array([getattr(c, name) for c in cals], dtype=float)
+        for name in ("us_per_deg", "sign", "offset_deg", "centre_us")
+    )
 
 
 def _inside_hole(w: _World) -> bool:
