@@ -1,0 +1,87 @@
+"""teach as a person uses it: a real terminal (tmux), keys one at a time, the fake board
+on a pty and a replayed image folder. Skipped without tmux."""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from empirobot.robot.ssc32_emulator import FakeSSC32
+
+pytest.importorskip("serial")
+if shutil.which("tmux") is None:
+    pytest.skip("needs tmux", allow_module_level=True)
+
+SAMPLE = Path(__file__).resolve().parents[1] / "src" / "empirobot" / "data" / "sample_frame.png"
+RUNNER = """import sys, typer
+from empirobot.commands import hardware
+app = typer.Typer(add_completion=False)
+hardware.register(app)
+app(sys.argv[1:], prog_name="empirobot")
+"""
+
+
+def _tmux(*args: str) -> str:
+    return subprocess.run(["tmux", *args], capture_output=True, text=True, check=False).stdout
+
+
+def _wait_screen(session: str, text: str, timeout: float = 20.0) -> str:
+    deadline = time.monotonic() + timeout
+    screen = ""
+    while time.monotonic() < deadline:
+        screen = _tmux("capture-pane", "-t", session, "-p")
+        if text in screen:
+            return screen
+        time.sleep(0.1)
+    raise AssertionError(f"{text!r} never appeared on the screen:\n{screen}")
+
+
+@pytest.fixture
+def session(tmp_path: Path):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for i in range(3):
+        shutil.copy(SAMPLE, frames / f"f{i}.png")
+    (tmp_path / "run.py").write_text(RUNNER)
+    name = f"empirobot-test-{os.getpid()}"
+    with FakeSSC32(time_scale=0.1) as board:
+        port = board.serve_pty()
+        cmd = (
+            f"cd {tmp_path} && {sys.executable} run.py teach --arm ssc32 --port {port} "
+            f"--camera frames --out taught.csv; echo EXIT=$?; sleep 30"
+        )
+        _tmux("new-session", "-d", "-s", name, "-x", "100", "-y", "40", cmd)
+        try:
+            yield name, board, tmp_path
+        finally:
+            _tmux("kill-session", "-t", name)
+
+
+def test_teach_in_a_terminal(session) -> None:
+    name, _board, folder = session
+    _wait_screen(name, "parts seen at home (look 1")
+    for key in ("1", "-", "-", "a", "2", "+", "b"):
+        _tmux("send-keys", "-t", name, key)
+        time.sleep(0.3)
+    screen = _wait_screen(name, "recorded 1 grasp(s) of A, 1 placement(s) on B")
+    assert ">  2 shoulder     -5.0 deg" in screen  # the live screen follows the keys
+    _tmux("send-keys", "-t", name, "q")
+    _wait_screen(name, "EXIT=0")
+    lines = (folder / "taught.csv").read_text().splitlines()
+    assert len(lines) == 3 and lines[1].startswith("A,1,") and ",80.00,-10.00," in lines[1]
+
+
+def test_ctrl_c_in_a_terminal_stops_the_arm(session) -> None:
+    name, board, _ = session
+    _wait_screen(name, "parts seen at home (look 1")
+    _tmux("send-keys", "-t", name, "C-c")
+    screen = _wait_screen(name, "EXIT=130")
+    assert "interrupted" in screen
+    deadline = time.monotonic() + 2.0  # the board's thread may still be reading the STOPs
+    while board.stops[-5:] != [0, 1, 2, 3, 4] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert board.stops[-5:] == [0, 1, 2, 3, 4]
