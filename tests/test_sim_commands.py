@@ -41,3 +41,17 @@ def test_teach_bad_config(tmp_path: Path) -> None:
     r = runner.invoke(app, ["sim", "teach", "--config", str(bad), "--out", str(tmp_path / "t")])
     assert r.exit_code == 1
     assert "arm." in r.output
+
+
+def test_config_writes_loadable_file(tmp_path: Path) -> None:
+    from empirobot.config import load_cell_config
+
+    out = tmp_path / "cell.toml"
+    r = runner.invoke(app, ["sim", "config", "--preset", "lynx6", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert load_cell_config(out).arm.upper_arm_mm == 91.7
+    r = runner.invoke(app, ["sim", "config", "--out", str(out)])
+    assert r.exit_code == 1 and "exists" in r.output
+    r = runner.invoke(app, ["sim", "teach", "--poses", "1", "--config", str(out),
+                            "--out", str(tmp_path / "t.csv")])  # fmt: skip
+    assert r.exit_code == 0, r.output

@@ -2,6 +2,7 @@
 
     empirobot sim snapshot --seed N --out scene.png [--pose home|grasp|place] [--with-c]
     empirobot sim teach --poses 19 --seed N --out taught.csv [--teacher-error-mm E]
+    empirobot sim config --out cell.toml [--preset al5d|lynx6]   (a complete cell.toml)
 
 `teach` writes one row per taught pose (scene seed = --seed + row index): the features the
 vision front end measures on the frame (arm at home), the teacher's joint angles and whether
@@ -88,6 +89,25 @@ def register(app: typer.Typer) -> None:
             raise EmpirobotError("could not encode the frame as PNG")
         atomic_write_bytes(out, png.tobytes())
         console().print(f"wrote {out} (seed {seed}, arm {pose})")
+
+    @sim.command("config")
+    @user_errors
+    def config_cmd(
+        out: Annotated[Path, typer.Option("--out", help="cell.toml to write.")] = Path("cell.toml"),
+        preset: Annotated[str, typer.Option("--preset", help="Arm: al5d or lynx6.")] = "al5d",
+        force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    ) -> None:
+        """Write the default cell configuration as a complete cell.toml to edit."""
+        from empirobot.config import ArmGeometry, CellConfig, save_cell_config
+        from empirobot.errors import EmpirobotError
+
+        presets = {"al5d": ArmGeometry.al5d, "lynx6": ArmGeometry.lynx6}
+        if preset not in presets:
+            raise EmpirobotError(f"--preset must be one of {sorted(presets)}, got {preset!r}")
+        if out.exists() and not force:
+            raise EmpirobotError(f"{out} exists (pass --force to overwrite)")
+        save_cell_config(out, CellConfig(arm=presets[preset]()))
+        console().print(f"wrote {out} ({preset})")
 
     @sim.command("teach")
     @user_errors
