@@ -272,3 +272,17 @@ def test_teacher_error_is_seeded() -> None:
     qa, qb = a.teacher.grasp_joints("A"), b.teacher.grasp_joints("A")
     np.testing.assert_array_equal(qa, qb)
     assert a.truth.tool_error_mm(qa, "grasp") > 0.05
+
+
+def test_reset_without_seed_continues_deterministically() -> None:
+    a, b = SimCell(seed=8), SimCell(seed=8)
+    scenes = []
+    for cell in (a, b):
+        cell.reset()
+        first = cell.truth.poses
+        cell.reset()
+        scenes.append((first, cell.truth.poses))
+    assert scenes[0] == scenes[1]
+    assert scenes[0][0] != scenes[0][1]
+    with pytest.raises(TypeError, match="seed"):
+        a.reset("3")
