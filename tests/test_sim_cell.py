@@ -103,9 +103,9 @@ def test_home_pose_out_of_view() -> None:
     cell = SimCell(seed=2)
     w = cell._w
     with_arm = cell.camera.capture()
-    without = w.renderer.render(list(zip(w.shapes.values(), [], strict=False)) or
-                                [(w.shapes[n], p) for n, p in w.poses.items()], None,
-                                [w.cell_seed, w.scene_seed, w.frames])  # fmt: skip
+    # the same frame rendered with no arm at all (same noise seed as that capture)
+    parts = [(w.shapes[n], p) for n, p in w.poses.items()]
+    without = w.renderer.render(parts, None, [w.cell_seed, w.scene_seed, w.frames])
     assert with_arm.tobytes() == without.tobytes()
 
 
