@@ -3,7 +3,11 @@
 Regions are 8-connected. They are found with OpenCV's border following (`findContours`,
 two-level hierarchy, so a part lying inside another part's hole is found as its own region)
 and each region is then isolated inside its own bounding box; this costs far less than
-labelling the whole frame with statistics.
+labelling the whole frame with statistics (0.1 ms against 1.1 ms on a clean 640 x 480
+frame). Border following costs about 5 us per boundary, so a frame speckled with tens of
+thousands of specks or pin-holes (a threshold inside the noise) takes tens to hundreds of
+milliseconds (labelling with statistics is no cure: it was slower still on such frames,
+once per-region work is counted); blur the frame or move the threshold.
 """
 
 from __future__ import annotations
@@ -64,26 +68,52 @@ def find_blobs(binary: np.ndarray, min_area: int = DEFAULT_MIN_AREA) -> list[Reg
         raise TypeError(f"min_area must be an integer, got {min_area!r}")
     if min_area < 1:
         raise ValueError(f"min_area must be >= 1, got {min_area}")
-    H, W = binary.shape
     src = binary if binary.flags.c_contiguous else np.ascontiguousarray(binary)
     contours, hierarchy = cv2.findContours(src, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
-    regions: list[Region] = []
     if hierarchy is None:
-        return regions
-    outer = [c for c, h in zip(contours, hierarchy[0], strict=True) if h[3] == -1]
+        return []
+    parents = hierarchy[0][:, 3].tolist()
+    outer = [c for c, parent in zip(contours, parents, strict=True) if parent == -1]
     boxes = [cv2.boundingRect(c) for c in outer]
-    for k, (contour, (x, y, w, h)) in enumerate(zip(outer, boxes, strict=True)):
-        if w * h < min_area:
-            continue
+    candidates = [k for k, (_, _, w, h) in enumerate(boxes) if w * h >= min_area]
+    regions = _regions_by_contours(src, min_area, outer, boxes, candidates)
+    if regions is None:
+        return []
+    regions.sort(key=lambda r: (-r.area, r.bbox[1], r.bbox[0]))
+    return regions
+
+
+def _regions_by_contours(
+    src: np.ndarray,
+    min_area: int,
+    outer: list[np.ndarray],
+    boxes: list[tuple[int, int, int, int]],
+    candidates: list[int],
+) -> list[Region] | None:
+    """Regions from their outer contours (few regions); None when all is object."""
+    import cv2
+
+    H, W = src.shape
+    B = None  # with many boxes, test overlaps with numpy: rows (x0, y0, x1, y1)
+    if len(boxes) > 16:
+        B = np.array(boxes, np.int64)
+        B[:, 2:] += B[:, :2]
+    regions = []
+    for k in candidates:
+        contour, (x, y, w, h) = outer[k], boxes[k]
         if w == W and h == H and cv2.countNonZero(src) == H * W:
-            return []
+            return None
         crop = src[y : y + h, x : x + w]
         # Every object pixel belongs to one outer contour; when no other outer contour's
         # box meets this one, the crop holds this region alone.
-        shared = any(
-            j != k and bx < x + w and x < bx + bw and by < y + h and y < by + bh
-            for j, (bx, by, bw, bh) in enumerate(boxes)
-        )
+        if B is None:
+            shared = any(
+                j != k and bx < x + w and x < bx + bw and by < y + h and y < by + bh
+                for j, (bx, by, bw, bh) in enumerate(boxes)
+            )
+        else:
+            meets = (B[:, 0] < x + w) & (B[:, 2] > x) & (B[:, 1] < y + h) & (B[:, 3] > y)
+            shared = int(np.count_nonzero(meets)) > 1
         if shared:
             _, labels = cv2.connectedComponents(crop, connectivity=8, ltype=cv2.CV_16U)
             px, py = contour[0, 0]
@@ -97,5 +127,4 @@ def find_blobs(binary: np.ndarray, min_area: int = DEFAULT_MIN_AREA) -> list[Reg
         mask.flags.writeable = False
         border = x == 0 or y == 0 or x + w == W or y + h == H
         regions.append(Region((x, y, w, h), mask, area, bool(border), contour.reshape(-1, 2)))
-    regions.sort(key=lambda r: (-r.area, r.bbox[1], r.bbox[0]))
     return regions
