@@ -4,6 +4,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from empirobot.errors import EmpirobotError
 from empirobot.robot import ssc32
@@ -136,3 +138,18 @@ def test_fake_board_over_pty_with_pyserial() -> None:
         while "QP 2" not in board.lines and time.monotonic() < deadline:
             time.sleep(0.01)
         assert board.lines[-1] == "QP 2"
+
+
+@given(
+    st.dictionaries(st.integers(0, 31), st.integers(500, 2500), min_size=1, max_size=8),
+    st.one_of(st.none(), st.integers(0, 65535)),
+)
+@settings(max_examples=60, deadline=None)
+def test_any_valid_move_round_trips_through_the_board(pulses, time_ms) -> None:
+    board = FakeSSC32(clock=lambda: 0.0)
+    board.feed(ssc32.move_command(pulses, time_ms=time_ms))  # first moves jump
+    chans = sorted(pulses)
+    reply = board.feed(ssc32.query_pulse_command(chans))
+    got = ssc32.parse_pulse_reply(reply, chans)
+    assert got == {c: (pulses[c] // 10) * 10 for c in chans}
+    assert ssc32.parse_movement_reply(board.feed(ssc32.query_movement_command())) is False
