@@ -111,3 +111,19 @@ def test_zero_size_header(tmp_path: Path) -> None:
     path.write_bytes(png_header_only(0, 10))
     with pytest.raises(ImageError, match="0 x 10"):
         read_image(path)
+
+
+def test_damaged_png_is_caught_by_its_checksum(tmp_path: Path, picture: np.ndarray) -> None:
+    data = bytearray(write(tmp_path / "ok.png", picture).read_bytes())
+    at = data.find(b"IDAT") + 10
+    data[at : at + 8] = bytes(8)  # same length, wrong bytes
+    path = tmp_path / "damaged.png"
+    path.write_bytes(bytes(data))
+    with pytest.raises(ImageError, match=r"damaged PNG .*IDAT"):
+        read_image(path)
+
+
+def test_jpeg_with_trailing_bytes_is_whole(tmp_path: Path, picture: np.ndarray) -> None:
+    path = write(tmp_path / "a.jpg", picture)
+    path.write_bytes(path.read_bytes() + b"\0" * 5000)  # some cameras append data
+    assert read_image(path).shape == (30, 40, 3)

@@ -1,15 +1,17 @@
 """Reading image files into BGR uint8 arrays, refusing bad files with clear messages.
 
 The pixel count is checked from the file header (PNG IHDR, JPEG SOF, BMP info header)
-before any pixel is decoded, so a decompression bomb is refused cheaply. PNG and JPEG files
-are also checked for truncation (a PNG must reach its IEND chunk, a JPEG its EOI marker),
-because OpenCV would otherwise return the decoded part of a cut file without complaint.
+before any pixel is decoded, so a decompression bomb is refused cheaply. PNG, JPEG and BMP
+files are also checked for truncation (a PNG must reach its IEND chunk with every chunk's
+CRC right, a JPEG its EOI marker, a BMP the size its header gives), because OpenCV would
+otherwise return the decoded part of a cut file without complaint.
 """
 
 from __future__ import annotations
 
 import os
 import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +25,8 @@ _JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
 
 
 def _png_info(data: bytes, name: str) -> tuple[int, int, bool]:
-    """(width, height, complete) of a PNG; complete = the chunk walk reaches IEND."""
+    """(width, height, complete) of a PNG; complete = the chunk walk reaches IEND. Each
+    chunk's CRC is checked, so damaged pixel data is caught before libpng half-decodes it."""
     if len(data) < 33 or data[12:16] != b"IHDR":
         raise ImageError(f"{name}: truncated PNG (no complete IHDR header)")
     width, height = struct.unpack(">II", data[16:24])
@@ -34,6 +37,11 @@ def _png_info(data: bytes, name: str) -> tuple[int, int, bool]:
         end = pos + 12 + length
         if end > len(data):
             break
+        (crc,) = struct.unpack(">I", data[end - 4 : end])
+        if zlib.crc32(data[pos + 4 : end - 4]) != crc:
+            raise ImageError(
+                f"{name}: damaged PNG (checksum error in a {kind.decode('latin-1')} chunk)"
+            )
         if kind == b"IEND":
             complete = True
             break
@@ -59,7 +67,10 @@ def _jpeg_info(data: bytes, name: str) -> tuple[int, int, bool]:
             if pos + 9 > len(data):
                 break
             height, width = struct.unpack(">HH", data[pos + 5 : pos + 9])
-            complete = b"\xff\xd9" in data[-64:]
+            # Entropy-coded data never holds FF D9 (an FF byte is stuffed as FF 00), so the
+            # image is whole when an end-of-image marker follows its frame header (a
+            # thumbnail's own EOI sits in APP1, before it; trailing bytes after it are fine).
+            complete = data.find(b"\xff\xd9", pos) != -1
             return width, height, complete
         pos += 2 + length
     raise ImageError(f"{name}: truncated JPEG (no frame header found)")
@@ -84,6 +95,12 @@ def image_size_from_header(data: bytes, name: str = "image") -> tuple[int, int] 
 
     Raises ImageError for a header that is cut short or damaged, or a file cut short.
     """
+    info = _header_info(data, name)
+    return None if info is None else info[:2]
+
+
+def _header_info(data: bytes, name: str) -> tuple[int, int, str] | None:
+    """(width, height, format name) from the header, None for other formats."""
     if data.startswith(_PNG_SIGNATURE):
         width, height, complete = _png_info(data, name)
         kind = "PNG"
@@ -99,7 +116,7 @@ def image_size_from_header(data: bytes, name: str = "image") -> tuple[int, int] 
         raise ImageError(f"{name}: {kind} header says the image is {width} x {height} pixels")
     if not complete:
         raise ImageError(f"{name}: truncated {kind} file (the data ends before the image does)")
-    return width, height
+    return width, height, kind
 
 
 def read_image(path: str | os.PathLike[str], *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
@@ -123,14 +140,16 @@ def read_image(path: str | os.PathLike[str], *, max_pixels: int = DEFAULT_MAX_PI
         raise ImageError(f"{p}: cannot read ({exc.strerror or exc})") from None
     if not data:
         raise ImageError(f"{p}: empty file (0 bytes)")
-    size = image_size_from_header(data, str(p))
-    if size is not None and size[0] * size[1] > max_pixels:
+    info = _header_info(data, str(p))
+    if info is not None and info[0] * info[1] > max_pixels:
         raise ImageError(
-            f"{p}: image is {size[0]} x {size[1]} = {size[0] * size[1]:,} pixels, above the "
+            f"{p}: image is {info[0]} x {info[1]} = {info[0] * info[1]:,} pixels, above the "
             f"limit of {max_pixels:,}"
         )
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     if image is None or image.size == 0:
+        if info is not None:
+            raise ImageError(f"{p}: damaged {info[2]} file (OpenCV cannot decode it)")
         raise ImageError(f"{p}: not an image (OpenCV cannot decode it)")
     h, w = image.shape[:2]
     if h * w > max_pixels:
