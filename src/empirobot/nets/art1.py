@@ -324,6 +324,12 @@ class ART1:
         self._check_fitted()
         return self._unpack(np.ascontiguousarray(self._T[:, : self._k].T))
 
+    @property
+    def template_sizes_(self) -> np.ndarray:
+        """|T_j| (number of on bits) of each template, int64 (n_categories_,)."""
+        self._check_fitted()
+        return self._n[: self._k].copy()
+
     def _pack(self, Xb: np.ndarray) -> np.ndarray:
         """bool (n, M) -> uint64 (n, nw); bit i of a row is bit i % 64 of word i // 64."""
         n, m = Xb.shape
