@@ -1,6 +1,7 @@
 """teach, doctor and calibrate driven by scripted stdin, on the fake SSC-32 over a pty."""
 
 import csv
+import os
 import shutil
 import time
 from pathlib import Path
@@ -207,3 +208,22 @@ def test_calibrate_quit_leaves_cell_untouched(app, board, tmp_path: Path) -> Non
     assert "calibration abandoned" in _text(result)
     assert not cell.exists()
     assert _eventually(lambda: board.stops[-5:] == [0, 1, 2, 3, 4])
+
+
+def test_jog_teacher_is_a_teacher(board) -> None:
+    from rich.console import Console
+
+    from empirobot.robot.interfaces import Teacher
+    from empirobot.robot.ssc32 import SSC32Arm
+
+    con = Console(file=open(os.devnull, "w"), width=100)  # noqa: SIM115
+    with SSC32Arm(port=board.path, home_seconds=0.1) as arm:
+        arm.home()
+        keys = iter("1--\x00a2+\x00\n3+q")
+        teacher = hardware.JogTeacher(arm, keys, con)
+        assert isinstance(teacher, Teacher)
+        np.testing.assert_allclose(teacher.grasp_joints("A"), [80.0, -10.0, -20.0, 0.0])
+        np.testing.assert_allclose(teacher.place_joints("B"), [80.0, -5.0, -20.0, 0.0])
+        with pytest.raises(hardware.TeachingAbandoned, match="show the grasp of A"):
+            teacher.grasp_joints("A")
+    con.file.close()

@@ -460,6 +460,80 @@ def teach_cmd(
     con.print(f"recorded {n} pose(s) in {out}" if n else "nothing recorded")
 
 
+class TeachingAbandoned(Exception):
+    """The person pressed q while asked to show a pose (not an error of the user's files)."""
+
+
+class JogTeacher:
+    """A person at the keyboard as the Teacher (empirobot.robot.interfaces): asked for the
+    joints that grasp A (or place it on B), they jog the arm with the teach keys and confirm
+    with Enter (or a / b); q raises TeachingAbandoned. For `run --teacher` on a real arm.
+
+    arm: the Arm; keys: an iterator of keys (see `key_reader`); con: a rich console;
+    live: redraw one screen in place (a terminal) instead of printing it after each line.
+    """
+
+    def __init__(self, arm: Any, keys: Iterator[str], con: Any, *, live: bool = False) -> None:
+        self.arm = arm
+        self.keys = keys
+        self.con = con
+        self.live = live
+
+    def grasp_joints(self, part: Any) -> Any:
+        """Joints (4,), degrees, the person showed for grasping `part` (A)."""
+        return self._show(f"show the grasp of {part}", "a")
+
+    def place_joints(self, part: Any) -> Any:
+        """Joints (4,), degrees, the person showed for placing A on `part` (B)."""
+        return self._show(f"show the place on {part}", "b")
+
+    def _show(self, what: str, confirm: str) -> Any:
+        import numpy as np
+
+        arm = self.arm
+        state = TeachState(q=np.asarray(arm.joints()), limits=np.asarray(arm.limits_deg))
+        state.gripper_closed = bool(getattr(arm, "gripper_closed", False))
+        state.message = f"{what}: jog the arm there, then press Enter (or {confirm}); q quits"
+        title = f"teacher: {what}"
+
+        def screen() -> Any:
+            return _teach_screen(state, arm, title, Path("-"), "-")
+
+        def step(key: str) -> bool | None:  # True: confirmed
+            if key in ("\n", confirm):
+                return True
+            if key == "q":
+                raise TeachingAbandoned(f"the teacher quit while asked to {what}")
+            if key == "h":
+                arm.home()
+                state.q = arm.joints()
+                state.message = "home"
+                return None
+            if key in ("a", "b"):
+                state.message = f"press {confirm} or Enter to confirm ({what})"
+                return None
+            teach_keys(state, key, arm, None, None, lambda: None)
+            return None
+
+        with _stopping(arm):
+            if self.live:
+                from rich.live import Live
+
+                with Live(screen(), console=self.con, auto_refresh=False) as live:
+                    for key in self.keys:
+                        if step(key):
+                            break
+                        live.update(screen(), refresh=True)
+            else:
+                self.con.print(screen())
+                for key in self.keys:
+                    if key == LINE_END:
+                        self.con.print(screen())
+                    elif step(key):
+                        break
+        return np.asarray(arm.joints(), dtype=float)
+
+
 # --------------------------------------------------------------------------- doctor
 
 
