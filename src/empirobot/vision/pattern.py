@@ -57,16 +57,20 @@ def blob_pattern(
 
     if not scale > 0:
         raise ValueError(f"scale must be > 0 pixels per cell, got {scale}")
-    pad = math.ceil(scale) + 1
-    src = cv2.copyMakeBorder(
-        mask.view(np.uint8) * np.uint8(255), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0
-    )
-    ox, oy = origin[0] - pad, origin[1] - pad
     # Area-preserving reduction by the integer part of the scale (OpenCV's fast INTER_AREA
-    # path, each cell the mean of step x step pixels); the warp below does the rest (< 2x).
+    # path, each cell the mean of step x step pixels, on a zero border so edge cells are
+    # whole); the warp below does the rest (< 2x). Coverage 0..255, kept where >= 1/2.
     step = max(1, math.floor(scale))
     if step > 1:
+        pad = step + 1
+        src = cv2.copyMakeBorder(
+            mask.view(np.uint8) * np.uint8(255), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0
+        )
         src = cv2.resize(src, None, fx=1.0 / step, fy=1.0 / step, interpolation=cv2.INTER_AREA)
+        ox, oy, full = origin[0] - pad, origin[1] - pad, 128
+    else:  # 0/1 pixels: the warp's rounded bilinear value is 1 where coverage >= 1/2
+        src = mask.view(np.uint8)
+        ox, oy, full = origin[0], origin[1], 1
     k = scale / step
     c, s = k * math.cos(math.radians(rotate_deg)), k * math.sin(math.radians(rotate_deg))
     half = size / 2 - 0.5
@@ -87,4 +91,4 @@ def blob_pattern(
         borderMode=cv2.BORDER_CONSTANT,
         borderValue=0,
     )
-    return out >= 128
+    return out >= full
