@@ -227,3 +227,20 @@ def test_jog_teacher_is_a_teacher(board) -> None:
         with pytest.raises(hardware.TeachingAbandoned, match="show the grasp of A"):
             teacher.grasp_joints("A")
     con.file.close()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["teach", "--arm", "ur5"], "--arm ur5: arm kind must be one of"),
+        (["teach", "--arm", "ssc32"], "needs --port"),
+        (["teach", "--arm", "ssc32", "--port", "x", "--baud", "1234"], "baud must be one of"),
+        (["teach", "--camera", "no/such/folder"], "no such folder or video file"),
+        (["teach", "--cell", "missing.toml"], "missing.toml: no such file"),
+    ],
+)
+def test_bad_options_are_one_line_errors(app, args, message) -> None:
+    result = runner.invoke(app, args, input="q\n")
+    assert result.exit_code == 1
+    assert message in _text(result)
+    assert "Traceback" not in result.output

@@ -128,6 +128,17 @@ def _load_config(cell: Path | None) -> Any:
     return default_cell_config() if cell is None else load_cell_config(cell)
 
 
+def _make_arm(kind: str, config: Any, **kw: Any) -> Any:
+    """make_arm with bad option values (--arm, --baud) as one clear user error."""
+    from empirobot.errors import EmpirobotError
+    from empirobot.robot.factory import make_arm
+
+    try:
+        return make_arm(kind, config, **kw)
+    except (ValueError, TypeError) as exc:
+        raise EmpirobotError(f"--arm {kind}: {exc}") from None
+
+
 def _stop(arm: Any) -> None:
     stop = getattr(arm, "stop", None)
     if callable(stop):
@@ -409,12 +420,12 @@ def teach_cmd(
     seed: Annotated[int, typer.Option("--seed", help="scene seed of the simulated cell")] = 0,
 ) -> None:
     """Jog the arm with keys and record grasp (A) and place (B) poses for the parts seen."""
-    from empirobot.robot.factory import make_arm, make_camera, make_cell
+    from empirobot.robot.factory import make_camera, make_cell
 
     config = _load_config(cell)
     existing = _read_existing(out)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
-    arm = make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
+    arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
     camera = make_camera(camera_spec, cell=sim, config=config)
     con = console()
     tty = _is_tty(sys.stdin) and con.is_terminal
@@ -660,7 +671,7 @@ def doctor_cmd(
 ) -> None:
     """Check the board (version, a small move and back) and the camera; say what is wrong."""
     from empirobot.errors import EmpirobotError
-    from empirobot.robot.factory import make_arm, make_camera
+    from empirobot.robot.factory import make_camera
 
     if port is None and camera_spec is None:
         raise EmpirobotError("doctor needs --port, --camera or both")
@@ -668,7 +679,7 @@ def doctor_cmd(
     checks: list[Check] = []
     con = console()
     if port is not None:
-        arm = make_arm("ssc32", config, port=port, baud=baud)
+        arm = _make_arm("ssc32", config, port=port, baud=baud)
         with _stopping(arm):
             checks += doctor_board(arm)
     if camera_spec is not None:
@@ -801,7 +812,6 @@ def calibrate_cmd(
 ) -> None:
     """Jog each joint to 0 deg and to +45 deg; record its centre and gain in cell.toml."""
     from empirobot.config import default_cell_config, save_cell_config
-    from empirobot.robot.factory import make_arm
 
     con = console()
     if cell.exists():
@@ -809,7 +819,7 @@ def calibrate_cmd(
     else:
         config = default_cell_config()
         con.print(f"{cell} does not exist: starting from the default cell")
-    arm = make_arm("ssc32", config, port=port, baud=baud)
+    arm = _make_arm("ssc32", config, port=port, baud=baud)
     try:
         with _stopping(arm):
             arm.open()
