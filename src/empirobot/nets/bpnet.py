@@ -27,6 +27,7 @@ whose last row is the bias, so ``z = [a, 1] @ W``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -109,6 +110,25 @@ def _derivative(name: str, a: np.ndarray, out: np.ndarray) -> None:
         np.sign(a, out=out)  # a >= 0, so sign is the step function
     else:
         out.fill(1.0)
+
+
+_BLAS_CONTROLLER: list[Any] = []
+
+
+def _one_blas_thread() -> contextlib.AbstractContextManager[Any]:
+    """Limit BLAS to one thread while training, when threadpoolctl is installed.
+
+    The nets' matrices are small (~200 x 200): a second BLAS thread gains ~20 % on an idle
+    machine but costs up to 7x when the cores are busy (OpenBLAS threads spin), and one
+    thread makes results independent of the machine's thread count.
+    """
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:
+        return contextlib.nullcontext()
+    if not _BLAS_CONTROLLER:
+        _BLAS_CONTROLLER.append(ThreadpoolController())
+    return _BLAS_CONTROLLER[0].limit(limits=1, user_api="blas")
 
 
 # --------------------------------------------------------------------------- the model
@@ -532,8 +552,10 @@ class BPNet:
 
         warm_start : continue from the current weights (retraining as experience grows);
             the scalers are re-fitted to the new data without changing the net's function.
-        callback : called as `callback(epoch, mse)` after every epoch (every LM iteration);
-            returning True stops training early.
+        callback : called as `callback(epoch, mse)` after every epoch (every LM iteration),
+            epoch counting from 1 in this call; returning True stops training early.
+
+        ``loss_curve_`` and ``n_iter_`` accumulate over warm starts (as in scikit-learn).
         input_names, output_names : optional column names kept with the model.
 
         Raises ValueError for bad data, TrainingDivergedError (the net keeps its last good
@@ -568,7 +590,7 @@ class BPNet:
         Ys = np.ascontiguousarray(self._scale_Y(Y))
         self.stop_reason_ = "epochs"
         try:
-            with np.errstate(all="ignore"):
+            with _one_blas_thread(), np.errstate(all="ignore"):
                 if self.optimizer == "lm":
                     self._fit_lm(Xs, Ys, curve, callback)
                 else:
@@ -619,7 +641,8 @@ class BPNet:
         S[1][0] = self.theta_
         Wv = [self._views(b[0]) for b in S]
         Gv = [self._views(b[2]) for b in S]
-        WTv = [[w[:-1].T for w in ws] for ws in Wv]  # views: follow the updates
+        WTv = [[w.T for w in ws] for ws in Wv]  # views: follow the updates
+        Wtopv = [[w[:-1] for w in ws] for ws in Wv]
         decay = self.alpha * self._weight_mask() if self.alpha > 0 else None
         L = len(self.layers) - 1
         sizes = self.layers
@@ -636,13 +659,13 @@ class BPNet:
         mats: dict[int, np.ndarray] = {}
 
         def buffers(m: int) -> tuple[list[np.ndarray], ...]:
-            A = [np.ones((m, s + 1)) for s in sizes[:-1]]  # augmented activations, ones column
-            A.append(np.empty((m, k)))
-            H = [a[:, :-1] for a in A[1:-1]]  # hidden activations (views)
-            D = [np.empty((m, s)) for s in sizes[1:]]  # deltas
-            F = [np.empty((m, s)) for s in sizes[1:]]  # derivatives
-            AT = [a.T for a in A[:-1]]
-            return A, H, D, F, AT, [None]
+            """Per batch size: activations stored transposed, (units + 1, m) with a last row
+            of ones, so every hidden layer is one contiguous block; deltas (units, m)."""
+            AT = [np.ones((s + 1, m)) for s in sizes[:-1]]
+            H = [a[:-1] for a in AT]  # H[0] is the input block, H[i] hidden layer i
+            DT = [np.empty((s, m)) for s in sizes[1:]]  # DT[L - 1] is the output / its delta
+            F = [np.empty((s, m)) for s in sizes[1:]]
+            return AT, H, DT, F, [None, None]
 
         cache: dict[int, tuple[list[np.ndarray], ...]] = {}
         hidden = range(L - 1)
@@ -657,42 +680,44 @@ class BPNet:
                 cache[m] = buffers(m)
                 c = lr / m
                 mats[m] = np.array([[1.0, mom, -c], [0.0, mom, -c]])
-            A, H, D, F, AT, last = cache[m]
+            AT, H, DT, F, last = cache[m]
             if last[0] is not xb:
-                A[0][:, :-1] = xb
+                H[0][...] = xb.T
                 last[0] = xb
+                last[1] = np.ascontiguousarray(yb.T)
+            ybT = last[1]
             i_cur = cur[0]
-            W, G, WT = Wv[i_cur], Gv[i_cur], WTv[i_cur]
+            WT, Wtop, G = WTv[i_cur], Wtopv[i_cur], Gv[i_cur]
             for i in hidden:
-                dot(A[i], W[i], out=D[i])  # D[i] as scratch for z
-                act(D[i], out=H[i])
-            out = A[L]
-            dot(A[L - 1], W[L - 1], out=out)
-            e = D[L - 1]
+                h = H[i + 1]
+                dot(WT[i], AT[i], out=h)  # z = W' [a; 1]
+                act(h, out=h)
+            o = DT[L - 1]
+            dot(WT[L - 1], AT[L - 1], out=o)
             if out_act is not None:
-                out_act(out, out=out)
-                sub(out, yb, out=e)
-                sse = float(np.vdot(e, e))
-                _derivative(deriv_o, out, F[L - 1])
-                e *= F[L - 1]
+                out_act(o, out=o)
+                _derivative(deriv_o, o, F[L - 1])
+                sub(o, ybT, out=o)
+                sse = float(np.vdot(o, o))
+                mult(o, F[L - 1], out=o)
             else:
-                sub(out, yb, out=e)
-                sse = float(np.vdot(e, e))
+                sub(o, ybT, out=o)
+                sse = float(np.vdot(o, o))
             if not sse < 1e300:  # NaN, inf or absurd: no update
                 return sse
             for i in back:
-                dot(AT[i], D[i], out=G[i])
-                Di = D[i - 1]
-                dot(D[i], WT[i], out=Di)
+                dot(AT[i], DT[i].T, out=G[i])
+                d = DT[i - 1]
+                dot(Wtop[i], DT[i], out=d)
                 if sig_h:  # f' = a (1 - a)
-                    Fi, Hi = F[i - 1], H[i - 1]
-                    sub(1.0, Hi, out=Fi)
-                    mult(Fi, Hi, out=Fi)
-                    mult(Di, Fi, out=Di)
+                    f, h = F[i - 1], H[i]
+                    sub(1.0, h, out=f)
+                    mult(f, h, out=f)
+                    mult(d, f, out=d)
                 elif deriv_h != "linear":
-                    _derivative(deriv_h, H[i - 1], F[i - 1])
-                    mult(Di, F[i - 1], out=Di)
-            dot(AT[0], D[0], out=G[0])
+                    _derivative(deriv_h, H[i], F[i - 1])
+                    mult(d, F[i - 1], out=d)
+            dot(AT[0], DT[0].T, out=G[0])
             state = S[i_cur]
             if decay is not None:
                 state[2] += decay * state[0]
@@ -733,7 +758,7 @@ class BPNet:
                 if mse <= self.tol:
                     self.stop_reason_ = "tol"
                     break
-                if callback is not None and callback(epoch + 1, mse):
+                if callback is not None and callback(epoch - start + 1, mse):
                     self.stop_reason_ = "callback"
                     break
             theta = S[cur[0]][0]
@@ -825,7 +850,7 @@ class BPNet:
                 if mu > 1e20:
                     self.stop_reason_ = "damping"
                     break
-            if callback is not None and callback(it + 1, mse):
+            if callback is not None and callback(it - start + 1, mse):
                 self.stop_reason_ = "callback"
                 break
         if not float(np.max(np.abs(theta))) <= self.max_weight:
