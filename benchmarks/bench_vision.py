@@ -55,6 +55,26 @@ def bare_opencv_chain(frame: np.ndarray) -> list[dict[str, float]]:
     return out
 
 
+def bare_steps_ms(frame: np.ndarray, repeat: int) -> float:
+    """The bare chain's steps timed one at a time (warm inputs and outputs), summed."""
+    gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    _, binary = cv2.threshold(gray, 127, 1, cv2.THRESH_BINARY_INV)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+
+    def moments() -> None:
+        for k in range(1, n):
+            x, y, w, h, area = stats[k]
+            if area >= MIN_AREA:
+                cv2.moments((labels[y : y + h, x : x + w] == k).view(np.uint8), binaryImage=True)
+
+    return (
+        median_ms(lambda: cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY), repeat)
+        + median_ms(lambda: cv2.threshold(gray, 127, 1, cv2.THRESH_BINARY_INV), repeat)
+        + median_ms(lambda: cv2.connectedComponentsWithStats(binary, connectivity=8), repeat)
+        + median_ms(moments, repeat)
+    )
+
+
 def paper_loop(frame: np.ndarray) -> list[dict[str, float]]:
     """The paper's per-pixel double loop in pure Python: BT.601 grey and the binary rule
     pixel by pixel (parts are grey < 128), 8-connected labels from OpenCV, then eq. (1)-(6)
@@ -127,6 +147,7 @@ def main() -> None:
         lambda: perceive(frame, min_area=MIN_AREA, normalize_rotation=True), args.repeat
     )
     t_bare = median_ms(lambda: bare_opencv_chain(frame), args.repeat)
+    t_bare_steps = bare_steps_ms(frame, args.repeat)
     t_loop = median_ms(lambda: paper_loop(frame), args.loop_repeat, warmup=0)
 
     h, w = frame.shape[:2]
@@ -139,10 +160,13 @@ def main() -> None:
         ("perceive (80x80 patterns)", t_perceive),
         ("perceive, normalize_rotation=True", t_rot),
         ("bare OpenCV chain", t_bare),
+        ("  its steps timed one by one (sum)", t_bare_steps),
         ("paper per-pixel loop (Python)", t_loop),
     ]
     for name, t in rows:
         print(f"{name:38} {t:10.3f} {t / t_perceive:11.2f}x")
+    print("(the chain as a whole pays page faults for its fresh frame-sized arrays; timed one")
+    print(" by one, each step re-uses warm memory: the sum is the chain's floor)")
     print()
     checks = [
         (f"perceive median <= {TARGET_MS} ms", t_perceive, t_perceive <= TARGET_MS),
@@ -152,13 +176,18 @@ def main() -> None:
             t_perceive / t_bare <= TARGET_VS_BARE,
         ),
         (
+            f"perceive / chain's steps <= {TARGET_VS_BARE}",
+            t_perceive / t_bare_steps,
+            t_perceive / t_bare_steps <= TARGET_VS_BARE,
+        ),
+        (
             f"loop / perceive >= {TARGET_VS_LOOP}",
             t_loop / t_perceive,
             t_loop / t_perceive >= TARGET_VS_LOOP,
         ),
     ]
     for name, value, ok in checks:
-        print(f"target {name:34} {value:10.3f}  {'met' if ok else 'MISSED'}")
+        print(f"target {name:36} {value:8.3f}  {'met' if ok else 'MISSED'}")
     print(
         f"features equal to the loop: areas {'equal' if same_area else 'DIFFER'}, "
         f"worst relative difference {worst:.1e}"
