@@ -165,8 +165,9 @@ def main() -> None:
     ]
     for name, t in rows:
         print(f"{name:38} {t:10.3f} {t / t_perceive:11.2f}x")
-    print("(the chain as a whole pays page faults for its fresh frame-sized arrays; timed one")
-    print(" by one, each step re-uses warm memory: the sum is the chain's floor)")
+    print("(the whole chain also pays page faults for its fresh frame-sized arrays; its steps")
+    print(" timed one by one re-use warm memory. OpenCV's threaded calls slow down when the")
+    print(" other core is busy: run on a quiet machine.)")
     print()
     checks = [
         (f"perceive median <= {TARGET_MS} ms", t_perceive, t_perceive <= TARGET_MS),
