@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim")
+GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim", "art1")
 
 
 def register_all(app: typer.Typer) -> None:
