@@ -103,6 +103,8 @@ def test_train_delta_default_layers(tmp_path: Path) -> None:
         ("kx,ky,th1,th2\n1,2,3,4\n5,6,7,8\n", ["--layers", "3,10,2"], "does not match the data"),
         ("kx,ky,th1,th2\n1,2,3,4\n5,6,7,8\n", ["--optimizer", "adam"], "optimizer must be"),
         ("kx,ky,th1,th2\n1,2,3,4\n", [], "at least 2"),
+        ("kx,ky,th1,th2\n1,2,3,4\n5,6,7,8\n", ["--activation", "gelu"], "activation must be"),
+        ("kx,ky,th1,th2\n1,2,3,4\n5,6,7,8\n", ["--batch", "x"], "--batch must be"),
     ],
 )
 def test_train_bad_files(tmp_path: Path, content: str, extra: list[str], message: str) -> None:
@@ -113,6 +115,15 @@ def test_train_bad_files(tmp_path: Path, content: str, extra: list[str], message
     assert result.exit_code == 1, result.output
     assert message in result.output
     assert "Traceback" not in result.output
+
+
+def test_train_divergence_reported(tmp_path: Path) -> None:
+    data = tmp_path / "ik.csv"
+    _write_ik_csv(data, 20)
+    args = ["bpnet", "train", str(data), "--inputs", "kx,ky", "--outputs", "th1,th2"]
+    result = runner.invoke(app, [*args, "--activation", "relu", "--lr", "50", "--epochs", "2000"])
+    assert result.exit_code == 1
+    assert "training diverged" in result.output and "lower learning_rate" in result.output
 
 
 def test_missing_files(tmp_path: Path) -> None:

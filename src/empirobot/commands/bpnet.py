@@ -100,7 +100,7 @@ def _write_csv(path: Path | None, header: list[str], data: Any) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
     for row in data:
-        w.writerow([f"{v:.6g}" for v in row])
+        w.writerow([f"{v:.10g}" for v in row])
     text = buf.getvalue()
     if path is not None:
         atomic_write_text(path, text)
@@ -148,6 +148,7 @@ def _make_net(
     batch: str,
     seed: int,
     alpha: float,
+    activation: str = "sigmoid",
 ) -> Any:
     from empirobot.errors import EmpirobotError
     from empirobot.nets.bpnet import BPNet
@@ -160,6 +161,7 @@ def _make_net(
             raise EmpirobotError(f"--batch must be full, online or a size, got {batch!r}") from None
     net = BPNet(
         layers,
+        activation=activation,
         optimizer=optimizer,
         epochs=epochs,
         learning_rate=lr,
@@ -223,6 +225,9 @@ def train(
         typer.Option(help="Epochs (delta, default 20000) or iterations (lm, default 100)."),
     ] = None,
     optimizer: Annotated[str, typer.Option(help=_OPTIMIZER_HELP)] = "delta",
+    activation: Annotated[str, typer.Option(help="Hidden units: sigmoid, tanh, relu, linear.")] = (
+        "sigmoid"
+    ),
     lr: Annotated[float, typer.Option("--lr", help="Learning rate (delta).")] = 0.2,
     momentum: Annotated[float, typer.Option(help="Momentum (delta).")] = 0.9,
     batch: Annotated[str, typer.Option(help="full, online or a mini-batch size (delta).")] = "full",
@@ -247,7 +252,7 @@ def train(
     sizes = _parse_layers(
         layers or f"{len(in_names)},10,10,{len(out_names)}", len(in_names), len(out_names)
     )
-    net = _make_net(sizes, optimizer, epochs, lr, momentum, batch, seed, alpha)
+    net = _make_net(sizes, optimizer, epochs, lr, momentum, batch, seed, alpha, activation)
     con = console()
     con.print(f"{data}: {X.shape[0]} rows, {'x'.join(map(str, sizes))} net, {optimizer}")
     seconds = _fit_with_bar(net, X, Y, "training", input_names=in_names, output_names=out_names)
