@@ -55,3 +55,38 @@ def test_largest_red_region_wins() -> None:
 def test_needs_colour() -> None:
     with pytest.raises(ValueError, match="H x W x 3"):
         find_marker(np.zeros((10, 10), np.uint8))
+
+
+def full_frame_reference(img: np.ndarray, max_area: int) -> tuple[float, float] | None:
+    """The slow way: HSV of the whole frame, both red ranges, the largest component."""
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    red = cv2.inRange(hsv, (0, 150, 100), (10, 255, 255)) | cv2.inRange(
+        hsv, (170, 150, 100), (179, 255, 255)
+    )
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(red, connectivity=8)
+    areas = [(stats[k, 4], k) for k in range(1, n) if 3 <= stats[k, 4] <= max_area]
+    if not areas:
+        return None
+    k = max(areas)[1]
+    return float(centroids[k, 0]), float(centroids[k, 1])
+
+
+def test_coarse_search_finds_what_the_full_frame_finds() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(150):
+        h, w = int(rng.integers(3, 130)), int(rng.integers(3, 170))
+        img = np.full((h, w, 3), 200, np.uint8)
+        for _ in range(int(rng.integers(0, 4))):
+            c = (int(rng.integers(0, w)), int(rng.integers(0, h)))
+            bgr = (int(rng.integers(0, 60)), int(rng.integers(0, 40)), int(rng.integers(160, 256)))
+            if rng.random() < 0.5:
+                cv2.circle(img, c, int(rng.integers(1, 30)), bgr, -1)
+            else:
+                end = (int(rng.integers(0, w)), int(rng.integers(0, h)))
+                cv2.line(img, c, end, bgr, int(rng.integers(2, 4)))
+        got = find_marker(img, max_area=10**6)
+        ref = full_frame_reference(img, 10**6)
+        if ref is None:
+            assert got is None
+        else:
+            assert got == pytest.approx(ref, abs=1e-9)
