@@ -14,7 +14,10 @@ Two optimizers:
 - ``"lm"``: Levenberg-Marquardt, a damped Gauss-Newton step ``(J'J + mu I) h = -J'r`` on the
   exact Jacobian of the residuals (computed analytically), with Nielsen's damping update.
   For small data sets it reaches far lower error than gradient descent; ``epochs`` is then
-  the maximum number of LM iterations.
+  the maximum number of LM iterations. It only takes steps that lower the objective and
+  keep |w| <= max_weight, so it cannot diverge. Cost per iteration ~ N K P^2 (N samples,
+  K outputs, P parameters): 3x10x10x4 on 300 samples ~4 ms, (4, 16, 16, 4) ~18 ms. With
+  few samples (N K < P) it interpolates; a small ``alpha`` (1e-3) generalises better.
 
 The objective, in scaled units, is ``E = 1/(2N) sum_n sum_k e_nk^2 + alpha/(2N) |W|^2``
 (weights only, not biases), ``e = net(x) - y``. ``loss_curve_`` records the mean squared
@@ -127,6 +130,8 @@ def _one_blas_thread() -> contextlib.AbstractContextManager[Any]:
     except ImportError:
         return contextlib.nullcontext()
     if not _BLAS_CONTROLLER:
+        import scipy.linalg  # noqa: F401  (load scipy's own BLAS before the controller looks)
+
         _BLAS_CONTROLLER.append(ThreadpoolController())
     return _BLAS_CONTROLLER[0].limit(limits=1, user_api="blas")
 
@@ -153,8 +158,18 @@ class BPNet:
     alpha : L2 penalty on the weights (not biases).
     scale : standardise inputs and scale targets inside (default True). With False the net
         sees the raw numbers (used by hand-worked tests).
-    max_weight : |w| above this counts as divergence.
+    max_weight : |w| above this counts as divergence (delta); "lm" refuses such steps.
     random_state : seed (int) or None; turned into np.random.default_rng inside `fit`.
+
+    Attributes after `fit` (or `load`)
+    ----------------------------------
+    theta_ : all weights and biases, flat (n_params_,), scaled units.
+    coefs_, intercepts_ : per-layer views into theta_, shapes (n_in, n_out) and (n_out,).
+    x_offset_, x_scale_, y_offset_, y_scale_ : the scalers, x_s = (x - x_offset_) / x_scale_.
+    loss_curve_ : training MSE per epoch (scaled units), accumulated over warm starts.
+    n_iter_ : len(loss_curve_).
+    stop_reason_ : "epochs", "tol", "callback", "step" / "gradient" / "damping" (lm).
+    input_names_, output_names_ : column names, when given to `fit`.
     """
 
     def __init__(
@@ -779,6 +794,8 @@ class BPNet:
         F = 1/2 |e|^2 + alpha/2 |W|^2. Solves (J'J + alpha M + mu I) h = -g; with fewer
         residuals than parameters (and alpha = 0) the equivalent dual form
         h = -J' (J J' + mu I)^-1 r, which is smaller."""
+        from scipy.linalg import cho_factor, cho_solve
+
         theta = self.theta_
         n, k = Ys.shape
         p = theta.size
@@ -822,12 +839,12 @@ class BPNet:
             if float(np.max(np.abs(g))) <= 1e-15:
                 self.stop_reason_ = "gradient"
                 break
-            try:
-                if Jr is not None:
-                    h = -(Jr[0].T @ np.linalg.solve(A + mu * eye, Jr[1]))
-                else:
-                    h = -np.linalg.solve(A + mu * eye, g)
-            except np.linalg.LinAlgError:
+            try:  # A + mu I is symmetric positive definite: Cholesky
+                rhs = Jr[1] if Jr is not None else g
+                sol = cho_solve(cho_factor(A + mu * eye, check_finite=False), rhs,
+                                check_finite=False)  # fmt: skip
+                h = -(Jr[0].T @ sol) if Jr is not None else -sol
+            except (np.linalg.LinAlgError, ValueError):
                 h = None
             rho = -1.0
             if h is not None and np.isfinite(h).all():
@@ -839,7 +856,7 @@ class BPNet:
                 pred = 0.5 * float(h @ (mu * h - g))  # L(0) - L(h) > 0
                 if pred > 0 and math.isfinite(F_new):
                     rho = (F - F_new) / pred
-            if rho > 0:
+            if rho > 0 and float(np.max(np.abs(th_new))) <= self.max_weight:
                 theta[:] = th_new
                 A, g, Jr, F, mse = system(theta)
                 mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
@@ -853,8 +870,6 @@ class BPNet:
             if callback is not None and callback(it - start + 1, mse):
                 self.stop_reason_ = "callback"
                 break
-        if not float(np.max(np.abs(theta))) <= self.max_weight:
-            raise self._diverged(len(curve), mse, theta)
 
     # ----------------------------------------------------------------- predict
 
