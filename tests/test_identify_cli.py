@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import shutil
+import struct
 import subprocess
 import sys
+import zlib
 from importlib.resources import files
 from pathlib import Path
 
@@ -152,3 +154,19 @@ def test_real_subprocess(tmp_path: Path) -> None:
     record = json.loads(out.stdout)
     assert len(record["blobs"]) == 2
     assert str(bad) in out.stderr and "Traceback" not in out.stderr
+
+
+def test_oversize_image_is_refused_by_name(tmp_path: Path) -> None:
+    ihdr = struct.pack(">IIBBBBB", 20_000, 20_000, 8, 2, 0, 0, 0)  # 400 megapixels
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        crc = struct.pack(">I", zlib.crc32(kind + body))
+        return struct.pack(">I", len(body)) + kind + body + crc
+
+    bomb = tmp_path / "bomb.png"
+    bomb.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IEND", b""))
+    result = run(str(bomb), str(SAMPLE), "--json")
+    assert result.exit_code == 1
+    assert f"{bomb}: image is 20000 x 20000" in result.stderr
+    assert "above the limit of 50,000,000" in result.stderr
+    assert len(result.stdout.strip().splitlines()) == 1

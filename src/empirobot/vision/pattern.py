@@ -33,11 +33,14 @@ def fit_scale(
     contour: np.ndarray, centroid: tuple[float, float], size: int = PATTERN_SIZE
 ) -> float:
     """Pixels per cell under the fit policy, from the blob's outer boundary pixels (N, 2)."""
+    import cv2
+
     if len(contour) == 0:
         return 1.0
-    dx = contour[:, 0] - centroid[0]
-    dy = contour[:, 1] - centroid[1]
-    r = math.sqrt(float((dx * dx + dy * dy).max()))
+    # The farthest boundary pixel is a corner of the convex hull: a few points to scan.
+    hull = cv2.convexHull(np.ascontiguousarray(contour, dtype=np.int32)).reshape(-1, 2)
+    cx, cy = centroid
+    r = math.sqrt(max((x - cx) ** 2 + (y - cy) ** 2 for x, y in hull.tolist()))
     return max(1.0, (r + 0.71) / (size / 2))
 
 
