@@ -354,12 +354,14 @@ class ART1:
         self._bufA = np.empty(S.size, dtype=np.uint64)  # flat: contiguous (s, k + 1) views
         self._bufC = np.empty(S.size, dtype=np.uint8)
         self._bufP = np.empty(cap + 1, dtype=self._cdt)
+        self._bufB = np.empty(cap, dtype=bool)
         self._views: tuple[Any, ...] | None = None
 
     def _stage_views(self, compact: bool) -> tuple[Any, ...]:
-        """(k, stage templates, A, C, P, compact) views for the current k, cached until the next
-        change; compact=True copies the stage templates into one contiguous block (faster to
-        read; predict asks for it, training does not, as it changes them all the time)."""
+        """(k, stage templates, A, C, P, compact, P[1:], bool buffer) views for the current
+        k, cached until the next change; compact=True copies the stage templates into one
+        contiguous block (faster to read; predict asks for it, training does not, as it
+        changes them all the time)."""
         v = self._views
         k = self._k
         if v is None or v[0] != k or (compact and not v[5]):
@@ -372,6 +374,8 @@ class ART1:
                 self._bufC[:size].reshape(self._ns, k + 1),
                 self._bufP[: k + 1],
                 compact,
+                self._bufP[1 : k + 1],
+                self._bufB[:k],
             )
             self._views = v
         return v
@@ -385,20 +389,22 @@ class ART1:
         self._rem = np.resize(self._rem, cap)
         self._alloc_stage(cap)
 
-    def _store(self, j: int, xw: np.ndarray) -> None:
-        """Write template j (packed words) and its counts."""
+    def _store(self, j: int, xw: np.ndarray, n_stage: int | None = None) -> None:
+        """Write template j (packed words) and its counts; n_stage: its on bits on the stage
+        words, if known."""
         self._views = None
         self._T[:, j] = xw
-        counts = np.bitwise_count(xw)
-        self._n[j] = int(counts.sum())
         value = int.from_bytes(xw.tobytes(), "little")
+        self._n[j] = n = value.bit_count()
         if j == len(self._ints):
             self._ints.append(value)
         else:
             self._ints[j] = value
         if self._step:
             self._S[:, j + 1] = xw[self._sw]
-            self._rem[j] = self._n[j] - int(counts[self._sw].sum())
+            if n_stage is None:
+                n_stage = int(np.bitwise_count(xw[self._sw]).sum())
+            self._rem[j] = n - n_stage
 
     # ------------------------------------------------------------------ fast search
 
@@ -425,6 +431,7 @@ class ART1:
         pass vigilance (lowest index on ties), or (-1, 0). xw: packed input (nw,); xi: the
         same bits as a Python int, if the caller has it."""
         k = self._k
+        self._last_stage = None  # the input's on bits on the stage words, when computed
         if k == 0:
             return -1, 0
         thr = -(-self._rp * nI // self._rq)  # a passes vigilance iff a >= thr (exact)
@@ -433,13 +440,18 @@ class ART1:
             # Pruning pass. With P_j = |I AND T_j| on the stage words and r, rem_j the input
             # and template bits outside them, P_j + min(r, rem_j) >= |I AND T_j|: a node
             # below thr on that bound cannot pass vigilance.
-            _, S, A, C, P, _ = self._stage_views(compact)
+            v = self._views
+            if v is None or v[0] != k or (compact and not v[5]):
+                v = self._stage_views(compact)
+            _, S, A, C, P, _, P1, B = v
             np.bitwise_and(S, xw[self._sw, None], out=A)
             np.bitwise_count(A, out=C)
             np.add.reduce(C, axis=0, dtype=self._cdt, out=P)  # P[0]: input on stage words
-            r = nI - int(P[0])
+            self._last_stage = int(P[0])
+            r = nI - self._last_stage
             if thr - r > 0:
-                cand = (P[1:] >= thr - r).nonzero()[0]  # the looser bound P_j + r first
+                np.greater_equal(P1, thr - r, out=B)  # the looser bound P_j + r first
+                cand = B.nonzero()[0]
                 if cand.size > 1:
                     tight = P[1:][cand] + np.minimum(self._rem[cand], r)
                     cand = cand[tight >= thr]
@@ -495,21 +507,21 @@ class ART1:
             return before, before.size + 1
         return order, k + (1 if j == _NEW else 0)
 
-    def _commit(self, xw: np.ndarray) -> int:
+    def _commit(self, xw: np.ndarray, n_stage: int | None = None) -> int:
         """Commit a new node with template I (the input's packed words); returns its index."""
         if self._k == self._T.shape[1]:
             self._grow_capacity()
         k = self._k
-        self._store(k, xw)
+        self._store(k, xw, n_stage)
         self._k += 1
         return k
 
     def _learn(self, j: int, xw: np.ndarray) -> bool:
         """T_j <- I AND T_j (eq. 9); returns whether the template changed."""
-        new = self._T[:, j] & xw
-        if np.array_equal(new, self._T[:, j]):
-            return False
-        self._store(j, new)
+        old = self._ints[j]
+        if old & int.from_bytes(xw.tobytes(), "little") == old:
+            return False  # I already covers T_j: nothing to learn
+        self._store(j, self._T[:, j] & xw)
         return True
 
     # ------------------------------------------------------------------ full dynamics
@@ -598,7 +610,7 @@ class ART1:
                 xw, nI = XW[r], nIs[r]
                 j = self._decide(*self._best_passing(xw, nI), nI)
                 if j == _NEW:
-                    labels[r] = self._commit(xw)
+                    labels[r] = self._commit(xw, self._last_stage)
                     changed = True
                 elif j >= 0:
                     labels[r] = j
