@@ -170,3 +170,13 @@ def test_oversize_image_is_refused_by_name(tmp_path: Path) -> None:
     assert f"{bomb}: image is 20000 x 20000" in result.stderr
     assert "above the limit of 50,000,000" in result.stderr
     assert len(result.stdout.strip().splitlines()) == 1
+
+
+def test_file_names_with_brackets_are_printed_as_they_are(tmp_path: Path) -> None:
+    odd = tmp_path / "frame[red].png"
+    shutil.copy(SAMPLE, odd)
+    missing = tmp_path / "no[bold]such.png"
+    result = run(str(odd), str(missing))
+    assert result.exit_code == 1
+    assert f"{odd}: 640 x 480 px" in result.stdout
+    assert f"{missing}: no such file" in result.stderr

@@ -143,6 +143,8 @@ def register(app: typer.Typer) -> None:
         ] = 20,
     ) -> None:
         """Find the parts in each image: area, centroid, moments, orientation (eq. 1-6)."""
+        from rich.markup import escape
+
         from empirobot.errors import EmpirobotError
         from empirobot.vision import draw_blobs, perceive, read_image
 
@@ -160,7 +162,7 @@ def register(app: typer.Typer) -> None:
                     _write_picture(out, draw_blobs(percept.binary, percept))
             except EmpirobotError as exc:
                 failed += 1
-                err_console.print(f"[red]error:[/red] {exc}", markup=True, soft_wrap=True)
+                err_console.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
                 continue
             if as_json:
                 record = {
@@ -170,13 +172,15 @@ def register(app: typer.Typer) -> None:
                 }
                 typer.echo(json.dumps(record))
             else:
-                out_console.print(_summary(path, image.shape, percept), soft_wrap=True)
+                out_console.print(
+                    _summary(path, image.shape, percept), markup=False, soft_wrap=True
+                )
                 if percept.blobs:
                     out_console.print(_table(percept))
                 else:
                     out_console.print("  no blobs (nothing stands out from the table)")
                 if out is not None:
-                    out_console.print(f"  wrote {out}")
+                    out_console.print(f"  wrote {out}", markup=False, soft_wrap=True)
         if failed:
             err_console.print(f"{failed} of {len(images)} file(s) failed")
             raise typer.Exit(1)
