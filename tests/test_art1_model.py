@@ -270,6 +270,7 @@ def test_bad_inputs_give_clear_errors() -> None:
         ART1().fit(np.array([["a", "b"]]))
     with pytest.raises(RuntimeError, match="not fitted"):
         ART1().predict(X)
+    assert not hasattr(ART1(), "templates_") and not hasattr(ART1(), "n_categories_")
     net = ART1().fit(X)
     with pytest.raises(ValueError, match="3 features per row"):
         net.predict(np.ones((1, 3), bool))

@@ -46,6 +46,11 @@ _NEW = -2  # search outcome: an uncommitted (or newly grown) node resonates
 _NONE = -1  # search outcome: every node reset and F2 may not grow
 
 
+class NotFittedError(RuntimeError, AttributeError):
+    """The network has not learned anything yet (an AttributeError too, so `hasattr` on a
+    learned attribute such as `templates_` is False, as in scikit-learn)."""
+
+
 @dataclass(frozen=True)
 class Trial:
     """One F2 node chosen during a search: its choice value T_j (eq. 7), its similarity
@@ -310,7 +315,9 @@ class ART1:
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "n_features_in_"):
-            raise RuntimeError("this ART1 network is not fitted yet: call fit or partial_fit first")
+            raise NotFittedError(
+                "this ART1 network is not fitted yet: call fit or partial_fit first"
+            )
 
     @property
     def n_categories_(self) -> int:
@@ -797,6 +804,7 @@ __all__ = [
     "MODEL_KIND",
     "MODEL_VERSION",
     "Explanation",
+    "NotFittedError",
     "Prediction",
     "Trial",
     "f1_activity",
