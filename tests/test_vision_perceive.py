@@ -110,3 +110,19 @@ def test_a_dropped_result_frees_its_buffer_for_reuse(sample: np.ndarray) -> None
     assert second.binary.__array_interface__["data"][0] != address
     assert view.sum() == 0 or view.shape == (10, 640)
     assert np.array_equal(view, perceive(sample).binary[:10])
+
+
+def test_buffer_pool_hands_out_only_unreferenced_arrays() -> None:
+    from empirobot.vision._buffers import recycled
+
+    a = recycled((7, 9))
+    b = recycled((7, 9))
+    assert b is not a  # `a` is still referenced here
+    a_id = id(a)
+    view = a[2:3]
+    del a
+    c = recycled((7, 9))
+    assert id(c) != a_id  # a view still uses it
+    del view, c
+    shapes = [recycled((k + 1, 3)) for k in range(6)]  # more shapes than the pool holds
+    assert len({id(x) for x in shapes}) == 6
