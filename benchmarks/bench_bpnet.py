@@ -20,6 +20,7 @@ mode matches or beats the best peer's held-out error.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -189,6 +190,9 @@ def main() -> None:
     from scipy.special import expit  # noqa: F401  (import cost outside the timings)
 
     BPNet((3, 4), epochs=2).fit(np.eye(3), np.ones((3, 4)))  # warm up
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"{os.cpu_count()} CPUs, load average {load:.2f} (timings are best of {args.repeat} "
+          "for the SGD runs; empirobot trains with one BLAS thread)")  # fmt: skip
     for n in (19, 200):
         print(f"\n{n} training samples, 1000 held out; 3x10x10x4, logistic hidden, linear out")
         print(f"{'method':44s} {'train s':>9s} {'max err':>9s} {'mean err':>9s}  (degrees)")
