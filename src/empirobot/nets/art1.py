@@ -14,7 +14,11 @@ categories, each stored as a binary template T_j (the top-down weights):
 Ties in the choice go to the lowest node index and are decided from the integer counts
 |I AND T_j| and |T_j| (see `ART1._keys`), not from rounded floats. The vigilance test is
 the exact integer test |I AND T_J| * q >= p * |I| with vigilance = p / q (the decimal you
-gave: 0.9 is 9/10 exactly).
+gave: 0.9 is 9/10 exactly). L is taken as the decimal given too; only when L - 1 needs a
+denominator above 2**26 / ((M + 1) ceil(L)) (L = 1.0001 with M = 6400) is the nearest such
+fraction used to order the nodes. The uncommitted node's choice b0 |I| is compared in
+floating point (with the default b0 it is always below that of a node that passes
+vigilance, so only the reported iteration count could depend on it).
 
 `dynamics="fast"` evaluates (7)-(9) on bit-packed templates (uint64 words, popcounts):
 choice and match for all nodes are a few vectorised operations, with no Python loop over
@@ -282,7 +286,7 @@ class ART1:
         self.n_features_in_ = M
         self._nw = -(-M // 64)
         # vigilance rho = rp / rq exactly; choice key a / (L - 1 + n) = q a / (p + q n) with
-        # L - 1 = p / q; all integers below 2**26 so float keys are exact (see _key_fraction).
+        # L - 1 = p / q; all integers below 2**26 so float keys are exact (see _keys).
         rf = _decimal_fraction(self.vigilance, 10**6)
         self._rp, self._rq = rf.numerator, rf.denominator
         max_q = max(1, (2**26) // (M + 1) // max(1, math.ceil(L)))
