@@ -46,7 +46,7 @@ def test_delta_rule_step_by_hand() -> None:
         [np.array([[0.5, -0.5], [0.25, 0.75]]), np.array([[1.0], [-1.0]])],
         [np.zeros(2), np.zeros(1)],
     )
-    net.fit([[1.0, 0.0], [1.0, 0.0]], [[1.0], [1.0]], warm_start=True)  # 2 equal rows = 1 sample
+    net.fit([[1.0, 0.0]], [[1.0]], warm_start=True)
     W1, W2 = net.coefs_
     b1, b2 = net.intercepts_
     np.testing.assert_allclose(W2[:, 0], [1.2350037122, -0.8574630434], atol=1e-9)

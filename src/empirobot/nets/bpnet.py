@@ -579,7 +579,7 @@ class BPNet:
         self._check_params()
         X = self._check_X(X)
         Y = self._check_Y(Y, X.shape[0])
-        if X.shape[0] < 2:
+        if X.shape[0] < (2 if self.scale else 1):
             raise ValueError(
                 f"fit needs at least 2 samples (to fit the input and target scaling), got "
                 f"{X.shape[0]}"
