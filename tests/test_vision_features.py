@@ -142,3 +142,15 @@ def test_quarter_turn_is_exact() -> None:
     assert angle_diff(r.heading_deg, f.heading_deg - 90.0, 360) < 1e-9
     assert r.ix == pytest.approx(f.iy, rel=1e-12) and r.iy == pytest.approx(f.ix, rel=1e-12)
     assert r.ixy == pytest.approx(-f.ixy, rel=1e-12)
+
+
+def test_elongation() -> None:
+    # A 40 x 20 bar: l1 = (40^2 - 1) / 12, l2 = (20^2 - 1) / 12, elongation = (l1-l2)/(l1+l2)
+    bar = blob_features(np.ones((20, 40), bool))
+    assert bar.elongation == pytest.approx((1599 - 399) / (1599 + 399))
+    assert blob_features(np.ones((20, 20), bool)).elongation == pytest.approx(0.0, abs=1e-12)
+    assert blob_features(np.ones((1, 1), bool)).elongation == 0.0
+    disc = np.zeros((60, 60), np.uint8)
+    cv2.circle(disc, (30 * 16 + 5, 30 * 16 + 7), 10 * 16, 1, -1, cv2.LINE_8, shift=4)
+    assert blob_features(disc).elongation < 0.05  # round, up to digitisation
+    assert blob_features(hammer_mask(33.0)).elongation > 0.5

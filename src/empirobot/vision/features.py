@@ -14,7 +14,10 @@ theta is the direction of the major (long) axis measured from the +x axis toward
 degrees, in (-90, 90]. With y pointing down, positive theta turns CLOCKWISE on the screen
 (a blob along the line from top-left to bottom-right has theta = +45). It is undefined
 (NaN, theta_defined=False) when the second moments are isotropic: a one-pixel blob, a disc,
-a square.
+a square. elongation = (l1 - l2) / (l1 + l2), from the principal moments l1 >= l2, in
+[0, 1], says how far theta can be trusted: a digitised disc or equilateral triangle, round
+in theory, still gets an elongation of 0.001-0.03 and a theta that is noise; a bar 2:1 has
+0.6, the sample hammer 0.83.
 
 heading_deg tells the two ends of the axis apart: it is theta or theta + 180, in
 (-180, 180], chosen so that the third central moment along the heading direction,
@@ -47,6 +50,7 @@ class Features:
     theta_deg: float
     heading_deg: float
     theta_defined: bool
+    elongation: float
 
 
 def features_from_moments(
@@ -93,7 +97,8 @@ def features_from_moments(
             heading = theta if skew > 0 else theta + 180.0
             if heading > 180.0:
                 heading -= 360.0
-    return Features(round(A), kx, ky, ix, iy, ixy, theta, heading, bool(defined))
+    elongation = radius / mean if mean > 0 else 0.0
+    return Features(round(A), kx, ky, ix, iy, ixy, theta, heading, bool(defined), elongation)
 
 
 def blob_features(mask: np.ndarray, origin: tuple[int, int] = (0, 0)) -> Features:

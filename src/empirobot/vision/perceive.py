@@ -26,7 +26,8 @@ class Blob:
     """One part seen in a frame. Pixels, full-image coordinates, x right, y DOWN.
 
     area, kx, ky, ix, iy, ixy, theta_deg: eq. (1)-(6), see `empirobot.vision.features`
-    (theta in (-90, 90], clockwise on screen; NaN with theta_defined=False when isotropic).
+    (theta in (-90, 90], clockwise on screen; NaN with theta_defined=False when isotropic;
+    elongation in [0, 1] says how far theta can be trusted, below ~0.05 it is noise).
     heading_deg: theta or theta + 180 in (-180, 180], pointing to the blob's thinner end;
     NaN when undefined. bbox: (x, y, w, h). mask: bool (h, w) crop of the blob.
     pattern: bool (80, 80) subfield centred on the centroid (see `empirobot.vision.pattern`),
@@ -43,6 +44,7 @@ class Blob:
     theta_deg: float
     heading_deg: float
     theta_defined: bool
+    elongation: float
     touches_border: bool
     bbox: tuple[int, int, int, int]
     mask: np.ndarray
@@ -65,6 +67,7 @@ class Blob:
             "theta_deg": num(self.theta_deg),
             "heading_deg": num(self.heading_deg),
             "theta_defined": self.theta_defined,
+            "elongation": self.elongation,
             "touches_border": self.touches_border,
             "bbox": list(self.bbox),
         }
@@ -134,6 +137,7 @@ def perceive(
                 theta_deg=f.theta_deg,
                 heading_deg=f.heading_deg,
                 theta_defined=f.theta_defined,
+                elongation=f.elongation,
                 touches_border=r.touches_border,
                 bbox=r.bbox,
                 mask=r.mask,
