@@ -122,9 +122,12 @@ def test_direct_access_and_stable_second_epoch() -> None:
         assert not net.changed_
         np.testing.assert_array_equal(net.templates_, before)
         np.testing.assert_array_equal(net.labels_, labels)
-        # learned patterns go straight to their category
+        # direct access (Carpenter & Grossberg): once learning has stabilised, every learned
+        # pattern's first choice is its category, so the search takes one iteration
+        d = net.predict_details(X)
+        np.testing.assert_array_equal(d.category, labels)
+        assert (d.iterations == 1).all() and (labels >= 0).all()
         np.testing.assert_array_equal(net.predict(X), labels)
-        assert (labels >= 0).all()
 
 
 def test_growth_past_19_nodes_and_cap() -> None:
