@@ -33,9 +33,11 @@ def parse_threshold(text: str) -> int | str:
     try:
         value = int(text)
     except ValueError:
-        raise typer.BadParameter(f'expected an integer 0..256 or "auto", got {text!r}') from None
+        raise typer.BadParameter(
+            f'expected an integer 0..256 or "auto", got {text!r}', param_hint="--threshold"
+        ) from None
     if not 0 <= value <= 256:
-        raise typer.BadParameter(f"the threshold must be in 0..256, got {value}")
+        raise typer.BadParameter(f"must be in 0..256, got {value}", param_hint="--threshold")
     return value
 
 
