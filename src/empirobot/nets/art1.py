@@ -176,6 +176,10 @@ class ART1:
     does not depend on n_initial). top_down_init: uncommitted top-down weight, must lie in
     ((B1 - 1) / D1, 1]; None: 1.
 
+    The full dynamics keeps two float64 (F2 nodes x M) weight matrices (about 100 MB for
+    1000 nodes of 6400 inputs) and loops over the nodes it tries: it is the reference, the
+    fast dynamics is the one to use. Not thread-safe (the fast search reuses buffers).
+
     Learned: templates_ (bool, n_categories_ x M), n_categories_, labels_ (category of each
     row of the last fit/partial_fit pass, -1 if unassigned), n_features_in_; after fit also
     n_epochs_ and converged_. changed_: whether the last pass changed any template.
