@@ -170,5 +170,9 @@ def test_save_load_round_trip_and_bad_input(tmp_path, views, taught) -> None:
         back.teach("A", np.ones((10, 10), bool))
     with pytest.raises(ValueError, match="all zero"):
         back.teach("A", np.zeros((80, 80), bool))
+    with pytest.raises(ValueError, match="binary"):
+        back.identify(np.full((80, 80), 2))
+    as_int = np.array(views["test"]["B"][0], dtype=np.uint8)  # 0/1 ints work like bools
+    assert back.identify(as_int) == back.identify(views["test"]["B"][0])
     with pytest.raises(ValueError, match="min_coverage"):
         PartIdentifier(min_coverage=1.5)

@@ -125,8 +125,9 @@ def _decimal_fraction(value: float, max_den: int) -> Fraction:
     return Fraction(repr(float(value))).limit_denominator(max_den)
 
 
-def _check_binary(X: Any, n_features: int | None, what: str = "X") -> np.ndarray:
-    """X as a bool array (n, M); raises ValueError/TypeError saying what is wrong."""
+def check_binary(X: Any, n_features: int | None, what: str = "X") -> np.ndarray:
+    """X (0/1: bool, integer or float; (n, M) or (M,)) as a bool array (n, M); raises
+    ValueError or TypeError saying what is wrong (NaN, non-binary value, shape, width)."""
     X = np.asarray(X)
     if X.ndim == 1:
         X = X[None, :]
@@ -154,8 +155,8 @@ def _check_binary(X: Any, n_features: int | None, what: str = "X") -> np.ndarray
 
 
 def _check_learnable(X: Any, n_features: int | None) -> np.ndarray:
-    """_check_binary, and no all-zero row (ValueError naming the rows)."""
-    Xb = _check_binary(X, n_features)
+    """check_binary, and no all-zero row (ValueError naming the rows)."""
+    Xb = check_binary(X, n_features)
     empty = np.flatnonzero(~Xb.any(axis=1))
     if empty.size:
         raise ValueError(
@@ -663,7 +664,7 @@ class ART1:
         """Category per row, int64 (n,); -1 where no committed node resonates (unknown) or the
         row is all zero. No side effects."""
         self._check_fitted()
-        Xb = _check_binary(X, self.n_features_in_)
+        Xb = check_binary(X, self.n_features_in_)
         if self.dynamics == "full":
             return self.predict_details(Xb).category
         XW = self._pack(Xb)
@@ -680,7 +681,7 @@ class ART1:
         self._check_fitted()
         M = self.n_features_in_
         if not (isinstance(x, np.ndarray) and x.dtype == np.bool_ and x.shape == (M,)):
-            x = _check_binary(x, M)
+            x = check_binary(x, M)
             if x.shape[0] != 1:
                 raise ValueError(f"predict_one takes one input of shape (M,), got {x.shape}")
             x = x[0]
@@ -700,7 +701,7 @@ class ART1:
         """The search for one input (M,) without learning: nodes tried with choice and
         similarity, the outcome and the number of iterations (see `Explanation`)."""
         self._check_fitted()
-        xb = _check_binary(x, self.n_features_in_)
+        xb = check_binary(x, self.n_features_in_)
         if xb.shape[0] != 1:
             raise ValueError(f"explain takes one input of shape (M,), got {xb.shape[0]} rows")
         xb = xb[0]
@@ -739,7 +740,7 @@ class ART1:
         """Category, similarity and search iterations per row (see `Prediction`); no side
         effects. Slower than `predict`: it counts every node to report the iterations."""
         self._check_fitted()
-        Xb = _check_binary(X, self.n_features_in_)
+        Xb = check_binary(X, self.n_features_in_)
         n = Xb.shape[0]
         cat = np.full(n, -1, dtype=np.int64)
         sim = np.zeros(n)
@@ -815,5 +816,6 @@ __all__ = [
     "NotFittedError",
     "Prediction",
     "Trial",
+    "check_binary",
     "f1_activity",
 ]

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from empirobot.errors import ModelFileError
-from empirobot.nets.art1 import ART1
+from empirobot.nets.art1 import ART1, check_binary
 
 MODEL_KIND = "part-identifier"
 MODEL_VERSION = 1
@@ -158,9 +158,7 @@ class PartIdentifier:
         side = math.isqrt(X.shape[1])
         if not self.canonicalize or side * side != X.shape[1] or side < 2:
             return X
-        Xb = np.asarray(X)
-        if Xb.dtype != np.bool_:
-            return X  # left to ART1's checks (non-binary values are refused there)
+        Xb = check_binary(X, None, "patterns")  # 0/1 ints become bool; bad values refused
         return np.array([canonical_pattern(x.reshape(side, side)).ravel() for x in Xb])
 
     @property
