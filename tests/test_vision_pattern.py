@@ -101,3 +101,13 @@ def test_fit_scale_and_bad_scale() -> None:
     assert fit_scale(contour, (50.0, 0.0), size=200) == 1.0
     with pytest.raises(ValueError, match="scale"):
         blob_pattern(np.ones((2, 2), bool), (0, 0), (0.5, 0.5), scale=0.0)
+
+
+def test_round_blobs_are_not_turned() -> None:
+    img = np.full((200, 200), 220, np.uint8)
+    tri = np.array([[100, 60], [135, 120], [65, 120]], np.float64)  # equilateral-ish
+    cv2.fillPoly(img, [np.round(tri * 16).astype(np.int32)], 30, cv2.LINE_8, shift=4)
+    (b,) = perceive(img, normalize_rotation=True).blobs
+    (plain,) = perceive(img).blobs
+    assert b.elongation < 0.05
+    assert np.array_equal(b.pattern, plain.pattern)  # theta is noise here: not used

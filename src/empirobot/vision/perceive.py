@@ -20,6 +20,8 @@ from empirobot.vision.threshold import (
     to_gray,
 )
 
+MIN_ELONGATION_TO_TURN = 0.05  # rounder blobs keep their patterns unturned
+
 
 @dataclass(frozen=True, eq=False)
 class Blob:
@@ -98,8 +100,10 @@ def perceive(
     image: BGR uint8 (H, W, 3) or grey uint8 (H, W). threshold: 0..256 or "auto" (Otsu);
     paper rule grey >= T is 1, the object is the side `object_is`. Blobs with fewer than
     `min_area` pixels are dropped; only the `max_blobs` largest are kept (None: all).
-    normalize_rotation: turn each pattern so the blob's heading (else its axis; else
-    nothing, for an isotropic blob) points along +x. pattern_scale: None for the fit policy,
+    normalize_rotation: turn each pattern so the blob's heading (else its axis) points
+    along +x; a blob rounder than MIN_ELONGATION_TO_TURN (a disc, a square, an equilateral
+    triangle, whose theta is digitisation noise) is left unturned, so its pattern is at
+    least stable. pattern_scale: None for the fit policy,
     or a fixed number of pixels per pattern cell.
     """
     image = check_image(image)
@@ -119,11 +123,8 @@ def perceive(
         centroid = (f.kx, f.ky)
         scale = fit_scale(r.contour, centroid) if pattern_scale is None else float(pattern_scale)
         angle = 0.0
-        if normalize_rotation:
-            if not math.isnan(f.heading_deg):
-                angle = f.heading_deg
-            elif f.theta_defined:
-                angle = f.theta_deg
+        if normalize_rotation and f.elongation >= MIN_ELONGATION_TO_TURN:
+            angle = f.theta_deg if math.isnan(f.heading_deg) else f.heading_deg
         pattern = blob_pattern(r.mask, r.bbox[:2], centroid, scale=scale, rotate_deg=angle)
         pattern.flags.writeable = False
         blobs.append(
@@ -149,4 +150,4 @@ def perceive(
     return Percept(threshold=t, blobs=tuple(blobs), binary=binary)
 
 
-__all__ = ["PATTERN_SIZE", "Blob", "Percept", "perceive"]
+__all__ = ["MIN_ELONGATION_TO_TURN", "PATTERN_SIZE", "Blob", "Percept", "perceive"]
