@@ -7,12 +7,18 @@ with one line. Command modules import only typer at module level and do their he
 
 from __future__ import annotations
 
+import os
 import sys
 
-import typer
+# The nets solve small (a few hundred) linear systems: one BLAS thread is fastest for them,
+# and several fight each other on a loaded machine. Set before numpy is first imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from empirobot import __version__
-from empirobot.commands import register_all
+import typer  # noqa: E402
+
+from empirobot import __version__  # noqa: E402
+from empirobot.commands import register_all  # noqa: E402
 
 app = typer.Typer(
     name="empirobot",

@@ -47,6 +47,9 @@ class BroydenServo:
     (0, 1]: fraction of the Newton step taken. ``max_step``: largest move per step
     (actuation units, mm for the learning robot). ``probe``: size of the two probe moves
     that make the first Jacobian. ``max_moves``: give up after this many moves.
+    ``min_update``: steps shorter than this do not update the Jacobian (a real marker is
+    seen to a fraction of a pixel and servos move in steps, so tiny steps carry more noise
+    than information about J).
     """
 
     def __init__(
@@ -55,8 +58,9 @@ class BroydenServo:
         tol_px: float = 0.4,
         gain: float = 0.9,
         max_step: float = 15.0,
-        probe: float = 3.0,
+        probe: float = 5.0,
         max_moves: int = 25,
+        min_update: float = 1.0,
     ) -> None:
         if tol_px <= 0 or not 0 < gain <= 1 or max_step <= 0 or probe <= 0 or max_moves < 1:
             raise ValueError("tol_px, max_step, probe must be > 0, gain in (0, 1], max_moves >= 1")
@@ -65,6 +69,7 @@ class BroydenServo:
         self.max_step = max_step
         self.probe = probe
         self.max_moves = max_moves
+        self.min_update = min_update
         self.jacobian_: np.ndarray | None = None
 
     def run(
@@ -126,10 +131,11 @@ class BroydenServo:
                 moves += 1
                 break
             dy = np.asarray(y_new, dtype=float) - y
-            J = J + np.outer(dy - J @ dx, dx) / float(dx @ dx)
-            if abs(np.linalg.det(J)) < 1e-9:  # a degenerate update: keep the old estimate
-                J = self.jacobian_
-            self.jacobian_ = J
+            if np.hypot(*dx) >= self.min_update:
+                J_new = J + np.outer(dy - J @ dx, dx) / float(dx @ dx)
+                if abs(np.linalg.det(J_new)) > 1e-9:  # keep the old one if degenerate
+                    J = J_new
+                    self.jacobian_ = J
             shift, y = shift + dx, np.asarray(y_new, dtype=float)
             err = target - y
         error = float(np.hypot(*err))

@@ -1,14 +1,31 @@
-"""The neural controller of the paper (section 4.2): image features straight to joint
-angles with two backprop networks, no camera calibration.
+"""The neural controller of the paper (section 4.2): image features to joint angles with
+two backprop networks, no camera calibration.
 
-- net A maps part A's features (Kx, Ky in pixels, theta in degrees, eq. 2 and 6) to the four
-  joint angles that grasp A (the paper's 3 x 10 x 10 x 4 net);
-- net B maps part B's features (Kx, Ky) to the joints that put A on B (2 x 10 x 10 x 4).
+- net A maps part A's features (Kx, Ky in pixels, theta in degrees, eq. 2 and 6) to the pose
+  that grasps A (the paper's 3 x 10 x 10 x 4 net);
+- net B maps part B's features (Kx, Ky) to the pose that puts A on B (2 x 10 x 10 x 4).
 
-Training follows the paper (the generalised delta rule for ``epochs`` iterations, 20000 in
-the paper) and then polishes the weights with Levenberg-Marquardt, which reaches far lower
-error on a few dozen examples. Retraining as experience grows starts from the current
-weights (warm start).
+Training follows the paper (the generalised delta rule for ``delta_epochs`` iterations,
+20000 in the paper) and then polishes the weights with Levenberg-Marquardt, which reaches
+far lower error on a few dozen examples. Retraining as experience grows starts from the
+current weights (warm start).
+
+*Beyond* the paper, two changes that make the same small nets generalise from 19 examples
+(``paper=True`` turns both off):
+
+- **Tool outputs** (``output="tool"``): the nets output where the arm's own nominal model
+  (cell.toml's link lengths, no calibration) puts the tool for the joints, position x, y, z
+  (mm) and approach pitch (degrees); the joints are the nominal inverse kinematics of that.
+  A change of output coordinates, exact on every taught pose since ik(fk(q)) = q.
+- **Shortcut connections** (``shortcut=True``): direct input-to-output connections (Lang &
+  Witbrock 1988), their weights fitted by least squares, the hidden layers learning what is
+  left. Seen from above, the map from image to tool is nearly affine: the linear path carries
+  it, the sigmoid units its curvature (lens distortion, perspective, servo offsets), and the
+  net no longer has to build a straight line out of sigmoids between sparse examples.
+
+Measured on the simulated cell (19 taught poses, 3 mm moves): the paper's form gives about
+1 degree of joint error on slightly moved poses and 5 mm of tool error on unseen scenes;
+with both changes about 0.3 degrees and 0.8 mm (see benchmarks/bench_loop.py and the demo).
 """
 
 from __future__ import annotations
@@ -19,8 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
+from empirobot.config import ArmGeometry
 from empirobot.errors import EmpirobotError
+from empirobot.modelfile import load_model, save_model
 from empirobot.nets.bpnet import BPNet
+from empirobot.robot import kinematics as kin
 from empirobot.vision.perceive import Blob
 
 
@@ -35,43 +55,148 @@ def features_b(blob: Blob) -> np.ndarray:
     return np.array([blob.kx, blob.ky])
 
 
+def _affine(X: np.ndarray) -> np.ndarray:
+    return np.column_stack([X, np.ones(len(X))])
+
+
+@dataclass
+class ShortcutNet:
+    """A backprop net plus direct input-to-output connections: y = [X, 1] W + net(X).
+
+    W is fitted by least squares on the examples (``shortcut`` False: W = 0), the net on
+    what W leaves. Inputs and outputs in the caller's units.
+    """
+
+    net: BPNet
+    shortcut: bool = True
+    lm_iterations: int = 300
+    alpha: float = 1e-6
+    W_: np.ndarray | None = None
+
+    def _residual(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        if self.shortcut:
+            self.W_ = np.linalg.lstsq(_affine(X), Y, rcond=None)[0]
+        else:
+            self.W_ = np.zeros((X.shape[1] + 1, Y.shape[1]))
+        return Y - _affine(X) @ self.W_
+
+    def fit(self, X: np.ndarray, Y: np.ndarray) -> ShortcutNet:
+        """Fit W, then the delta rule for ``net.epochs``, then LM (``lm_iterations``)."""
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        R = self._residual(X, Y)
+        if self.net.epochs > 0:
+            self.net.fit(X, R)
+        return self.polish(X, Y, self.lm_iterations, warm=self.net.epochs > 0, refit=False)
+
+    def polish(
+        self,
+        X: np.ndarray,
+        Y: np.ndarray,
+        iterations: int,
+        *,
+        warm: bool = True,
+        refit: bool = True,
+    ) -> ShortcutNet:
+        """Levenberg-Marquardt from the current weights (refitting W first, by default)."""
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        R = self._residual(X, Y) if refit or self.W_ is None else Y - _affine(X) @ self.W_
+        if iterations > 0:
+            self.net.optimizer, self.net.epochs, self.net.alpha = "lm", iterations, self.alpha
+            self.net.fit(X, R, warm_start=warm)
+        return self
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """Outputs (n, k) for inputs (n, d)."""
+        if self.W_ is None:
+            raise EmpirobotError("the network is not trained: teach the robot first")
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return _affine(X) @ self.W_ + self.net.predict(X)
+
+    def save(self, path: Path) -> None:
+        """The net as ``path`` and W as ``path`` with ``.shortcut.npz`` (atomic, each)."""
+        if self.W_ is None:
+            raise EmpirobotError("the network is not trained: nothing to save")
+        self.net.save(path)
+        save_model(
+            path.with_suffix(".shortcut.npz"),
+            "shortcut",
+            1,
+            {"shortcut": self.shortcut},
+            {"W": self.W_},
+        )
+
+    @classmethod
+    def load(cls, path: Path) -> ShortcutNet:
+        """Read what `save` wrote."""
+        params, arrays = load_model(path.with_suffix(".shortcut.npz"), "shortcut", 1)
+        return cls(BPNet.load(path), bool(params["shortcut"]), W_=arrays["W"])
+
+
 @dataclass
 class NeuroVisionController:
     """The two networks and how they are trained (see the module docstring).
 
-    ``delta_epochs``: iterations of the delta rule (the paper's 20000); ``lm_iterations``:
-    Levenberg-Marquardt iterations after it (0: none); ``alpha``: L2 penalty of the LM
-    polish, which keeps a net trained on few examples smooth between them.
+    ``paper``: the paper's form (joint outputs, no shortcut), overriding ``output`` and
+    ``shortcut``. ``delta_epochs``: iterations of the delta rule (the paper's 20000);
+    ``lm_iterations``: Levenberg-Marquardt iterations after it; ``retrain_lm_iterations``:
+    LM iterations of each retraining; ``alpha``: L2 penalty of LM.
     """
 
+    geometry: ArmGeometry = field(default_factory=ArmGeometry)
+    paper: bool = False
+    output: str = "tool"
+    shortcut: bool = True
     layers_a: Sequence[int] = (3, 10, 10, 4)
     layers_b: Sequence[int] = (2, 10, 10, 4)
     delta_epochs: int = 20000
     lm_iterations: int = 300
-    retrain_lm_iterations: int = 60
+    retrain_lm_iterations: int = 40
     alpha: float = 1e-6
     seed: int = 0
-    net_a_: BPNet | None = field(default=None, init=False)
-    net_b_: BPNet | None = field(default=None, init=False)
+    net_a_: ShortcutNet | None = field(default=None, init=False)
+    net_b_: ShortcutNet | None = field(default=None, init=False)
+    fallback_: np.ndarray | None = field(default=None, init=False)
 
-    def _new_net(self, layers: Sequence[int], offset: int) -> BPNet:
-        return BPNet(
+    def __post_init__(self) -> None:
+        if self.output not in ("joints", "tool"):
+            raise ValueError(f"output must be 'joints' or 'tool', got {self.output!r}")
+        if self.paper:
+            self.output, self.shortcut = "joints", False
+
+    def to_outputs(self, Q: np.ndarray) -> np.ndarray:
+        """Joint vectors (n, 4), degrees -> the nets' targets (joints, or nominal tool
+        x, y, z in mm and pitch in degrees)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if self.output == "joints":
+            return Q
+        xyz = kin.tool_positions(Q, self.geometry)
+        pitch = -(Q[:, 1] + Q[:, 2] + Q[:, 3])
+        return np.column_stack([xyz, pitch])
+
+    def to_joints(self, T: np.ndarray) -> np.ndarray:
+        """The nets' outputs (n, 4) -> joint vectors (n, 4), degrees, inside the joint
+        limits (a tool target whose joints would leave them is clamped to the limits, one
+        out of the arm's reach gives the mean taught pose: the camera test then tells)."""
+        lim = kin.limits_array(self.geometry)
+        if self.output == "joints":
+            return np.clip(T, lim[:, 0], lim[:, 1])
+        out = np.empty_like(T)
+        for i, t in enumerate(T):
+            try:
+                out[i] = kin.ik(t[:3], float(t[3]), self.geometry, check=False)
+            except EmpirobotError:
+                out[i] = self.fallback_ if self.fallback_ is not None else np.zeros(4)
+        return np.clip(out, lim[:, 0], lim[:, 1])
+
+    def _new(self, layers: Sequence[int], offset: int) -> ShortcutNet:
+        net = BPNet(
             layers=tuple(layers),
             activation="sigmoid",
             optimizer="delta",
             epochs=self.delta_epochs,
             random_state=self.seed + offset,
         )
-
-    @staticmethod
-    def _train(net: BPNet, X: np.ndarray, Y: np.ndarray, lm_iter: int, alpha: float, warm: bool):
-        if not warm and net.epochs > 0:
-            net.fit(X, Y)
-            warm = True
-        if lm_iter > 0:
-            net.optimizer, net.epochs, net.alpha = "lm", lm_iter, alpha
-            net.fit(X, Y, warm_start=warm)
-        return net
+        return ShortcutNet(net, self.shortcut, self.lm_iterations, self.alpha)
 
     def fit(
         self, Xa: np.ndarray, Qa: np.ndarray, Xb: np.ndarray, Qb: np.ndarray
@@ -81,12 +206,9 @@ class NeuroVisionController:
             raise EmpirobotError(
                 f"the nets need at least 2 taught examples each, got {len(Xa)} and {len(Xb)}"
             )
-        self.net_a_ = self._train(
-            self._new_net(self.layers_a, 0), Xa, Qa, self.lm_iterations, self.alpha, warm=False
-        )
-        self.net_b_ = self._train(
-            self._new_net(self.layers_b, 1), Xb, Qb, self.lm_iterations, self.alpha, warm=False
-        )
+        self.fallback_ = np.mean(np.asarray(Qa, dtype=float), axis=0)
+        self.net_a_ = self._new(self.layers_a, 0).fit(Xa, self.to_outputs(Qa))
+        self.net_b_ = self._new(self.layers_b, 1).fit(Xb, self.to_outputs(Qb))
         return self
 
     def retrain(
@@ -95,25 +217,30 @@ class NeuroVisionController:
         """Continue training on a grown example set, from the current weights."""
         if self.net_a_ is None or self.net_b_ is None:
             return self.fit(Xa, Qa, Xb, Qb)
-        self._train(self.net_a_, Xa, Qa, self.retrain_lm_iterations, self.alpha, warm=True)
-        self._train(self.net_b_, Xb, Qb, self.retrain_lm_iterations, self.alpha, warm=True)
+        self.net_a_.polish(Xa, self.to_outputs(Qa), self.retrain_lm_iterations)
+        self.net_b_.polish(Xb, self.to_outputs(Qb), self.retrain_lm_iterations)
         return self
 
-    def _check(self) -> tuple[BPNet, BPNet]:
+    def _check(self) -> tuple[ShortcutNet, ShortcutNet]:
         if self.net_a_ is None or self.net_b_ is None:
             raise EmpirobotError("the networks are not trained: teach the robot first")
         return self.net_a_, self.net_b_
 
+    def loss_curves(self) -> dict[str, np.ndarray]:
+        """Training loss curves of the last fit of each net (scaled MSE per iteration)."""
+        a, b = self._check()
+        return {"net A": np.asarray(a.net.loss_curve_), "net B": np.asarray(b.net.loss_curve_)}
+
     def grasp(self, X: np.ndarray) -> np.ndarray:
         """Joints (n, 4), degrees, that grasp A for net-A features X (n, 3)."""
-        return self._check()[0].predict(np.atleast_2d(X))
+        return self.to_joints(self._check()[0].predict(X))
 
     def place(self, X: np.ndarray) -> np.ndarray:
         """Joints (n, 4), degrees, that place A on B for net-B features X (n, 2)."""
-        return self._check()[1].predict(np.atleast_2d(X))
+        return self.to_joints(self._check()[1].predict(X))
 
     def save(self, folder: str | Path) -> None:
-        """Write ``net_a.npz`` and ``net_b.npz`` into ``folder`` (atomically, each)."""
+        """Write ``net_a.npz`` and ``net_b.npz`` (and their shortcuts) into ``folder``."""
         a, b = self._check()
         folder = Path(folder)
         a.save(folder / "net_a.npz")
@@ -122,6 +249,6 @@ class NeuroVisionController:
     def load(self, folder: str | Path) -> NeuroVisionController:
         """Read the nets written by `save`; returns self."""
         folder = Path(folder)
-        self.net_a_ = BPNet.load(folder / "net_a.npz")
-        self.net_b_ = BPNet.load(folder / "net_b.npz")
+        self.net_a_ = ShortcutNet.load(folder / "net_a.npz")
+        self.net_b_ = ShortcutNet.load(folder / "net_b.npz")
         return self

@@ -1,0 +1,380 @@
+"""The paper's experiment on the simulated cell, end to end, and beyond it.
+
+1. Teach 19 poses of A and B (features from the frames, joints from the teacher): the
+   paper's Tables 1-2.
+2. Train the two ART-1 networks and the two backprop nets (3x10x10x4, 2x10x10x4).
+3. Table 3: the learned poses, desired vs final; Tables 4-5: the same poses moved slightly;
+   then unseen random scenes anywhere in the reachable region.
+4. The same scenes with the geometric baseline (eq. 10-11), nominal and true calibration.
+5. Autonomous episodes (no teacher): the robot tests itself with the camera, corrects its
+   failures by visual servoing and retrains; then the unseen scenes again.
+
+Only this evaluation code reads the cell's truth (to score errors and successes); the
+robot never does.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from empirobot.config import CellConfig
+from empirobot.control.geometric import GeometricController
+from empirobot.errors import EmpirobotError
+from empirobot.learning.robot import LearningRobot, RobotSettings
+from empirobot.learning.scene import Scene
+from empirobot.sim.cell import SimCell
+from empirobot.sim.parts import PartPose
+
+# scene-seed streams, so taught, moved, unseen and autonomous scenes never coincide
+TAUGHT, UNSEEN, AUTONOMOUS, UNKNOWN = 1, 2, 3, 4
+
+
+def scene_seed(seed: int, stream: int, i: int) -> int:
+    """A scene's seed from the experiment seed, the stream and the index."""
+    return int(np.random.SeedSequence([seed, stream, i]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class ExperimentSettings:
+    """Sizes of the experiment (the paper's 19 taught poses) and its seed."""
+
+    seed: int = 0
+    n_taught: int = 19
+    n_unseen: int = 500
+    n_autonomous: int = 300
+    n_unknown: int = 50
+    moved_mm: float = 3.0
+    moved_deg: float = 3.0
+    robot: RobotSettings = field(default_factory=RobotSettings)
+
+
+@dataclass
+class SceneScore:
+    """Open-loop scores of one controller on one scene (degrees, mm)."""
+
+    joint_err_deg: np.ndarray  # (2, 4): grasp and place, |q - q_exact|
+    tool_err_mm: np.ndarray  # (2,): grasp, place
+    grasped: bool
+    assembled: bool
+
+
+def summarize(scores: list[SceneScore]) -> dict[str, float]:
+    """Max and mean joint error (deg), mean and max tool error (mm), grasp and assembly
+    success rates over scenes."""
+    if not scores:
+        return {}
+    je = np.stack([s.joint_err_deg for s in scores])
+    te = np.stack([s.tool_err_mm for s in scores])
+    return {
+        "max_err_deg": float(np.nanmax(je)),
+        "mean_err_deg": float(np.nanmean(je)),
+        "mean_tool_err_mm": float(np.nanmean(te)),
+        "max_tool_err_mm": float(np.nanmax(te)),
+        "grasp_success": float(np.mean([s.grasped for s in scores])),
+        "assembly_success": float(np.mean([s.assembled for s in scores])),
+        "scenes": len(scores),
+    }
+
+
+Controller = Callable[[Scene], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass
+class Experiment:
+    """Runs the steps above on one simulated cell; results accumulate in attributes."""
+
+    settings: ExperimentSettings = field(default_factory=ExperimentSettings)
+    config: CellConfig = field(default_factory=CellConfig)
+    progress: Callable[[str, int, int], None] | None = None
+    cell: SimCell = field(init=False)
+    robot: LearningRobot = field(init=False)
+    results: dict[str, Any] = field(default_factory=dict, init=False)
+    taught_poses: list[dict[str, PartPose]] = field(default_factory=list, init=False)
+    taught_seeds: list[int] = field(default_factory=list, init=False)
+
+    def __post_init__(self) -> None:
+        self.cell = SimCell(self.config, seed=self.settings.seed)
+        self.robot = LearningRobot(
+            self.cell.arm, self.cell.camera, self.config, self.settings.robot
+        )
+
+    def _tick(self, what: str, i: int, n: int) -> None:
+        if self.progress is not None:
+            self.progress(what, i, n)
+
+    # ------------------------------------------------------------------ steps
+    def teaching_scenes(self, n: int, candidates: int = 400) -> list[int]:
+        """The seeds of ``n`` scenes a careful teacher would choose: spread over the work
+        space (greedy farthest-point selection among ``candidates`` random scenes, on A's
+        position and angle and B's position, each scaled by its spread)."""
+        seeds = [scene_seed(self.settings.seed, TAUGHT, i) for i in range(candidates)]
+        feats = []
+        for sd in seeds:
+            self.cell.reset(sd)
+            a, b = self.cell.truth.poses["A"], self.cell.truth.poses["B"]
+            feats.append([a.x, a.y, a.yaw_deg, b.x, b.y])
+        F = np.array(feats)
+        F = (F - F.mean(axis=0)) / np.maximum(F.std(axis=0), 1e-9)
+        chosen = [int(np.argmin(np.linalg.norm(F, axis=1)))]  # start near the middle
+        d = np.linalg.norm(F - F[chosen[0]], axis=1)
+        while len(chosen) < n:
+            k = int(np.argmax(d))
+            chosen.append(k)
+            d = np.minimum(d, np.linalg.norm(F - F[k], axis=1))
+        return [seeds[k] for k in chosen]
+
+    def teach(self) -> list[dict[str, Any]]:
+        """Step 1: the taught poses (Tables 1-2 rows: features and desired joints)."""
+        rows = []
+        n = self.settings.n_taught
+        self.taught_seeds = self.teaching_scenes(n)
+        for i, sd in enumerate(self.taught_seeds):
+            self.cell.reset(sd)
+            self.taught_poses.append(self.cell.truth.poses)
+            self.robot.teach(self.cell.teacher)
+            t = self.robot.taught_
+            rows.append(
+                {
+                    "a_kx": t["xa"][-1][0], "a_ky": t["xa"][-1][1], "a_theta": t["xa"][-1][2],
+                    "b_kx": t["xb"][-1][0], "b_ky": t["xb"][-1][1],
+                    "grasp": t["qa"][-1], "place": t["qb"][-1],
+                }
+            )  # fmt: skip
+            self._tick("teach", i + 1, n)
+        self.results["taught"] = rows
+        return rows
+
+    def train(self) -> None:
+        """Step 2: the image targets, ART-1 (already taught) and both backprop nets."""
+        t0 = time.perf_counter()
+        self.robot.train()
+        self.results["train_seconds"] = time.perf_counter() - t0
+
+    def score_scene(self, controller: Controller, scene: Scene) -> SceneScore:
+        """Open-loop score of one controller's joints on the cell's current scene: joint
+        and tool errors against the exact joints, then the grasp and place carried out
+        with those joints (no camera feedback) and judged by the physics-lite rules."""
+        cell, truth = self.cell, self.cell.truth
+        qa, qb = controller(scene)
+        exact_a = truth.grasp_target_joints()
+        err_a = np.abs(qa - exact_a)
+        tool_a = truth.tool_error_mm(qa, "grasp")
+        arm, robot = cell.arm, self.robot
+        grasped = assembled = False
+        try:
+            arm.grip(False)
+            arm.move(robot.above(qa))
+            arm.move(qa)
+            arm.grip(True)
+            grasped = truth.holding
+            arm.move(robot.above(qa))
+        except EmpirobotError:
+            pass
+        exact_b = truth.place_target_joints()
+        err_b = np.abs(qb - exact_b)
+        tool_b = truth.tool_error_mm(qb, "place")
+        if grasped:
+            try:
+                arm.move(robot.above(qb))
+                arm.move(qb)
+                arm.grip(False)
+                assembled = truth.assembled()
+            except EmpirobotError:
+                pass
+        return SceneScore(np.stack([err_a, err_b]), np.array([tool_a, tool_b]), grasped, assembled)
+
+    def _learned(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        ca, cb = self.robot.choose(scene)
+        return ca.q_deg, cb.q_deg
+
+    def _identified(self, scene: Scene) -> bool:
+        """A and B found, each on the blob nearest the true part's projected position."""
+        if scene.a is None or scene.b is None:
+            return False
+        cam, poses = self.cell.truth.camera, self.cell.truth.poses
+        for seen, name in ((scene.a, "A"), (scene.b, "B")):
+            p = cam.project(np.array([[poses[name].x, poses[name].y, 0.0]]))[0]
+            nearest = min(scene.parts, key=lambda s: np.hypot(s.blob.kx - p[0], s.blob.ky - p[1]))
+            if nearest is not seen:
+                return False
+        return True
+
+    def learned_table(self) -> dict[str, Any]:
+        """Step 3a: Table 3, the learned poses: desired vs the nets' final joints."""
+        rows = []
+        for i, (sd, poses) in enumerate(zip(self.taught_seeds, self.taught_poses, strict=True)):
+            self.cell.reset(sd, poses=poses)
+            scene = self.robot.see(self.cell.camera.capture())
+            qa, qb = self._learned(scene)
+            t = self.results["taught"][i]
+            rows.append(
+                {
+                    "grasp_final": qa,
+                    "place_final": qb,
+                    "err": np.abs(np.stack([qa - t["grasp"], qb - t["place"]])),
+                }
+            )
+        errs = np.stack([r["err"] for r in rows])
+        self.results["learned_rows"] = rows
+        self.results["learned_max_err_deg"] = float(errs.max())
+        return self.results
+
+    def moved_table(self) -> dict[str, Any]:
+        """Step 3b: Tables 4-5, the taught poses moved slightly (``moved_mm`` in a seeded
+        direction and A turned by up to ``moved_deg``); desired = the exact joints."""
+        rng = np.random.default_rng(scene_seed(self.settings.seed, TAUGHT, 10_000))
+        s = self.settings
+        scores, rows = [], []
+        for sd, poses in zip(self.taught_seeds, self.taught_poses, strict=True):
+            moved = {}
+            for name, p in poses.items():
+                ang = rng.uniform(0, 2 * np.pi)
+                dyaw = rng.uniform(-s.moved_deg, s.moved_deg) if name == "A" else 0.0
+                moved[name] = PartPose(
+                    p.x + s.moved_mm * np.cos(ang), p.y + s.moved_mm * np.sin(ang), p.yaw_deg + dyaw
+                )
+            try:
+                self.cell.reset(sd, poses=moved)
+            except EmpirobotError:
+                continue
+            scene = self.robot.see(self.cell.camera.capture())
+            if scene.a is None or scene.b is None:
+                continue
+            exact_a = self.cell.truth.grasp_target_joints()
+            sc = self.score_scene(self._learned, scene)
+            scores.append(sc)
+            rows.append({"grasp_desired": exact_a, "err": sc.joint_err_deg})
+        self.results["moved"] = rows
+        self.results["moved_summary"] = summarize(scores)
+        self.results["moved_max_err_deg"] = summarize(scores).get("max_err_deg", float("nan"))
+        return self.results
+
+    def unseen(self, key: str, controllers: dict[str, Controller]) -> dict[str, dict[str, float]]:
+        """Steps 3c/4: each controller on the same ``n_unseen`` random scenes; returns the
+        `summarize` of each, and stores the identification accuracy as ``<key>_identification``."""
+        s = self.settings
+        scores: dict[str, list[SceneScore]] = {k: [] for k in controllers}
+        ident = []
+        for i in range(s.n_unseen):
+            seed = scene_seed(s.seed, UNSEEN, i)
+            self.cell.reset(seed)
+            scene = self.robot.see(self.cell.camera.capture())
+            ident.append(self._identified(scene))
+            for k, (name, ctrl) in enumerate(controllers.items()):
+                if k > 0:
+                    self.cell.reset(seed)
+                if scene.a is None or scene.b is None:
+                    scores[name].append(_failed())
+                    continue
+                scores[name].append(self.score_scene(ctrl, scene))
+            self._tick(key, i + 1, s.n_unseen)
+        self.results[f"{key}_identification"] = float(np.mean(ident))
+        return {name: summarize(scores[name]) for name in controllers}
+
+    def unknown_parts(self) -> dict[str, Any]:
+        """Scenes with the unknown part C beside A and B: C must be rejected."""
+        s = self.settings
+        rejected, ident = [], []
+        for i in range(s.n_unknown):
+            self.cell.reset(scene_seed(s.seed, UNKNOWN, i), with_c=True)
+            scene = self.robot.see(self.cell.camera.capture())
+            cam, poses = self.cell.truth.camera, self.cell.truth.poses
+            p = cam.project(np.array([[poses["C"].x, poses["C"].y, 0.0]]))[0]
+            nearest = min(
+                scene.parts, key=lambda sp: np.hypot(sp.blob.kx - p[0], sp.blob.ky - p[1])
+            )
+            rejected.append(nearest.name is None)
+            ident.append(self._identified(scene))
+        self.results["unknown_rejected"] = float(np.mean(rejected))
+        self.results["unknown_scene_identification"] = float(np.mean(ident))
+        return self.results
+
+    def autonomous(self) -> dict[str, Any]:
+        """Step 5: autonomous episodes; the learning curve scored on the truth."""
+        s = self.settings
+        curve: dict[str, list[float]] = {"success": [], "tool_err_mm": [], "corrected": []}
+        truth = self.cell.truth
+
+        def on_choice(scene: Scene, ca, cb) -> None:  # evaluation only
+            curve["tool_err_mm"].append(truth.tool_error_mm(ca.q_deg, "grasp"))
+
+        for i in range(s.n_autonomous):
+            self.cell.reset(scene_seed(s.seed, AUTONOMOUS, i))
+            res = self.robot.episode(on_choice=on_choice)
+            if len(curve["tool_err_mm"]) < len(curve["success"]) + 1:
+                curve["tool_err_mm"].append(float("nan"))
+            curve["success"].append(float(res.success))
+            corrected = any(ph is not None and ph.corrected for ph in (res.grasp, res.place))
+            curve["corrected"].append(float(corrected))
+            self._tick("autonomous", i + 1, s.n_autonomous)
+        self.robot.retrain()
+        self.results["curve"] = {k: np.array(v) for k, v in curve.items()}
+        self.results["memory_entries"] = len(self.robot.memory)
+        return self.results
+
+    def controllers(self) -> dict[str, Controller]:
+        """The learned robot and the geometric baseline with nominal and true calibration."""
+        cfg, truth = self.config, self.cell.truth
+        servos = cfg.servo_list()
+        nominal = GeometricController(
+            self.cell.nominal_camera, cfg.arm, np.zeros(4), cfg.parts, servos=servos
+        )
+        true = GeometricController(
+            truth.camera, cfg.arm, truth.servo_offsets_deg, cfg.parts, servos=servos
+        )
+        return {
+            "learned": self._learned,
+            "geometric_nominal": lambda sc: (
+                nominal.grasp_joints(sc.a.blob),
+                nominal.place_joints(sc.b.blob),
+            ),
+            "geometric_true": lambda sc: (
+                true.grasp_joints(sc.a.blob),
+                true.place_joints(sc.b.blob),
+            ),
+        }
+
+    def run(self) -> dict[str, Any]:
+        """All steps; returns the summary (see `summary`)."""
+        t0 = time.perf_counter()
+        self.teach()
+        self.train()
+        self.learned_table()
+        self.moved_table()
+        before = self.unseen("unseen_before", self.controllers())
+        self.results["unseen_before"] = before.pop("learned")
+        self.results.update(before)
+        self.unknown_parts()
+        self.autonomous()
+        after = self.unseen("unseen_after", {"learned": self._learned})
+        self.results["unseen_after"] = after["learned"]
+        self.results["seconds"] = time.perf_counter() - t0
+        return self.summary()
+
+    def summary(self) -> dict[str, Any]:
+        """The numbers of summary.json."""
+        r = self.results
+        keys = ("unseen_before", "unseen_after", "geometric_nominal", "geometric_true")
+        out: dict[str, Any] = {k: r.get(k) for k in keys}
+        out.update(
+            learned_max_err_deg=r.get("learned_max_err_deg"),
+            moved_max_err_deg=r.get("moved_max_err_deg"),
+            identification_accuracy=r.get("unseen_before_identification"),
+            unknown_rejected=r.get("unknown_rejected"),
+            autonomous_success=float(np.mean(r["curve"]["success"])) if "curve" in r else None,
+            memory_entries=r.get("memory_entries"),
+            seconds=r.get("seconds"),
+            seed=self.settings.seed,
+            settings=asdict(self.settings),
+        )
+        return out
+
+
+def _failed() -> SceneScore:
+    nan = np.full((2, 4), np.nan)
+    return SceneScore(nan, np.array([np.nan, np.nan]), False, False)

@@ -1,0 +1,496 @@
+"""The learning robot: see, identify, choose, act, test with the camera, learn.
+
+One `episode` is the loop of ../DESIGN:
+
+    capture -> perceive -> identify A and B (ART-1) -> choose grasp and place joints (rule 1
+    over the nets' proposals and the memory) -> phase 1: approach A through a via point ->
+    check with the camera that the gripper's marker is on A's grasp point (else correct it
+    by visual servoing) -> phase 2: grasp and lift -> carry to B -> test: A has left its
+    place -> phase 3: check the marker over B (else correct), release -> test: A sits on B
+    -> rules 2-4 -> store -> every N episodes the nets retrain on what proved reliable.
+
+The robot knows only what a real one would: the frames, its own commands, the arm's nominal
+geometry from cell.toml (for via points and for moving the tool sideways while servoing),
+what the teacher shows in teach mode, and the outcomes of its own camera tests. It never
+reads a simulator's truth. The camera is not calibrated: where the marker must appear is
+learned from the taught examples (`empirobot.control.targets`), and the image Jacobian of
+the servo is estimated on line (`empirobot.control.correction`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from empirobot.config import ArmGeometry, CellConfig
+from empirobot.control.correction import BroydenServo, MarkerLost
+from empirobot.control.empirical import Candidate, ReliabilityMemory
+from empirobot.control.neurovision import NeuroVisionController, features_a, features_b
+from empirobot.control.surface import TaskSurface
+from empirobot.control.targets import ImageTargets
+from empirobot.errors import EmpirobotError
+from empirobot.learning.scene import Scene, SeenPart, left_its_place, placed_on
+from empirobot.nets.part_identifier import PartIdentifier
+from empirobot.robot import kinematics as kin
+from empirobot.robot.interfaces import Arm, Camera, Teacher
+from empirobot.store import ExperienceStore, pattern_hash
+from empirobot.vision.marker import find_marker
+from empirobot.vision.perceive import Blob, perceive
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """How the learning robot behaves. Pixels, mm, degrees.
+
+    ``vigilance``: ART-1 vigilance of the part identifier (see `empirobot.nets.part_identifier`).
+    ``accept_mm``: a chosen output is taken as carried out when the camera sees the marker
+    within this distance of its target (converted to pixels with the scale the robot
+    measures from part B's known size); otherwise it is corrected by visual servoing.
+    ``servo_tol_mm``: how close the servo drives the marker. ``approach_mm``: height of the
+    via points above the grasp and place poses. ``retrain_every``: episodes between
+    retrainings. ``neighbourhood``: the memory's neighbourhood radius per feature.
+    """
+
+    vigilance: float = 0.7
+    accept_mm: float = 0.6
+    servo_tol_mm: float = 0.3
+    approach_mm: float = 40.0
+    retrain_every: int = 50
+    reliable_threshold: float = 0.6
+    neighbourhood_a: tuple[float, float, float] = (12.0, 12.0, 10.0)
+    neighbourhood_b: tuple[float, float] = (12.0, 12.0)
+    move_seconds: float = 1.0
+
+
+@dataclass(frozen=True)
+class PhaseOutcome:
+    """One phase (grasp or place): the candidate rule 1 chose, the joints finally used,
+    the marker's distance from its target before and after any correction (pixels), the
+    moves the servo made, and whether the phase's camera test passed."""
+
+    chosen: Candidate
+    q_used: np.ndarray
+    error_before_px: float
+    error_after_px: float
+    servo_moves: int
+    corrected: bool
+    ok: bool
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What one episode did and saw (everything the robot itself knows)."""
+
+    scene: Scene
+    grasp: PhaseOutcome | None
+    place: PhaseOutcome | None
+    success: bool
+    note: str = ""
+
+
+@dataclass
+class LearningRobot:
+    """The learning robot on any cell: an `Arm`, a `Camera` and the cell's configuration
+    (for the arm's nominal geometry, the part sizes and the perception threshold)."""
+
+    arm: Arm
+    camera: Camera
+    config: CellConfig = field(default_factory=CellConfig)
+    settings: RobotSettings = field(default_factory=RobotSettings)
+    nets: NeuroVisionController = field(default_factory=NeuroVisionController)
+    store: ExperienceStore | None = None
+    identifier: PartIdentifier = field(init=False)
+    memory: ReliabilityMemory = field(init=False)
+    targets: ImageTargets = field(default_factory=ImageTargets, init=False)
+    servo: BroydenServo = field(init=False)
+    surfaces: dict[str, TaskSurface] = field(default_factory=dict, init=False)
+    taught_: dict[str, list[Any]] = field(default_factory=dict, init=False)
+    episodes_since_training: int = field(default=0, init=False)
+    px_per_mm_: float | None = field(default=None, init=False)
+
+    def __post_init__(self) -> None:
+        self.nets.geometry = self.config.arm
+        self.identifier = PartIdentifier(vigilance=self.settings.vigilance)
+        self.memory = ReliabilityMemory(
+            scales={
+                "A": np.array(self.settings.neighbourhood_a),
+                "B": np.array(self.settings.neighbourhood_b),
+            }
+        )
+        self.servo = BroydenServo()
+        self.surfaces = {"A": TaskSurface(self.geometry), "B": TaskSurface(self.geometry)}
+        for key in (
+            "xa",
+            "qa",
+            "xb",
+            "qb",
+            "ga",
+            "ma",
+            "gb",
+            "mb",
+            "pa",
+            "patterns_a",
+            "patterns_b",
+        ):
+            self.taught_[key] = []
+
+    # ------------------------------------------------------------------ seeing
+    @property
+    def geometry(self) -> ArmGeometry:
+        """The arm's nominal geometry (from cell.toml): all the robot knows of its arm."""
+        return self.config.arm
+
+    def capture(self) -> np.ndarray:
+        """One frame from the camera."""
+        return self.camera.capture()
+
+    def perceive(self, frame: np.ndarray):  # -> Percept
+        """Perceive a frame with the cell's threshold; patterns rotation-normalised."""
+        p = self.config.perception
+        return perceive(
+            frame, threshold=p.threshold, object_is=p.object_is, normalize_rotation=True
+        )
+
+    def see(self, frame: np.ndarray) -> Scene:
+        """Perceive and identify the parts of a frame (the arm must be out of view)."""
+        percept = self.perceive(frame)
+        parts = []
+        for blob in percept.blobs:
+            if blob.touches_border:
+                continue
+            ident = self.identifier.identify(blob.pattern)
+            parts.append(SeenPart(blob, ident.name, ident.similarity, ident.iterations))
+        a = max((s for s in parts if s.name == "A"), key=lambda s: s.similarity, default=None)
+        b = max((s for s in parts if s.name == "B"), key=lambda s: s.similarity, default=None)
+        unknown = tuple(s for s in parts if s.name is None)
+        return Scene(percept, tuple(parts), a, b, unknown)
+
+    def look(self) -> Scene:
+        """Send the arm home (out of view), capture and `see`."""
+        self.arm.home()
+        return self.see(self.capture())
+
+    def marker(self) -> np.ndarray | None:
+        """The gripper marker's pixel (u, v) in a new frame, or None."""
+        m = find_marker(self.capture())
+        return None if m is None else np.asarray(m, dtype=float)
+
+    def px_per_mm(self) -> float:
+        """Image scale near the table, measured from part B's known size (pixels per mm)."""
+        if self.px_per_mm_ is None:
+            raise EmpirobotError("the robot has not seen part B yet: teach it first")
+        return self.px_per_mm_
+
+    def _measure_scale(self, b: Blob) -> None:
+        parts = self.config.parts
+        area_mm2 = parts.b_outer_mm**2 - parts.b_hole_mm**2
+        s = float(np.sqrt(b.area / area_mm2))
+        self.px_per_mm_ = s if self.px_per_mm_ is None else 0.8 * self.px_per_mm_ + 0.2 * s
+
+    # ------------------------------------------------------------------ moving
+    def above(self, q: np.ndarray, mm: float | None = None) -> np.ndarray:
+        """The via point ``mm`` above the tool position of ``q`` (nominal geometry), same
+        approach pitch."""
+        lift = self.settings.approach_mm if mm is None else mm
+        p = kin.tool_position(q, self.geometry) + np.array([0.0, 0.0, lift])
+        return kin.ik(p, kin.tool_pitch_deg(q), self.geometry)
+
+    def shifted(self, q: np.ndarray, shift_mm: np.ndarray) -> np.ndarray:
+        """``q`` with the tool moved sideways by ``shift_mm`` (dx, dy) in the arm's nominal
+        frame, height and approach pitch kept."""
+        p = kin.tool_position(q, self.geometry) + np.array([shift_mm[0], shift_mm[1], 0.0])
+        return kin.ik(p, kin.tool_pitch_deg(q), self.geometry)
+
+    def _move(self, q: np.ndarray) -> None:
+        self.arm.move(np.asarray(q, dtype=float), seconds=self.settings.move_seconds)
+
+    # ------------------------------------------------------------------ teaching
+    def teach(self, teacher: Teacher) -> bool:
+        """One taught example on the scene in front of the robot: look, let the teacher show
+        the grasp of A and the placement on B, carry them out, and record features, joints
+        and where the marker was. Returns whether the taught assembly passed the camera
+        test. Needs exactly one A and one B in view, told apart by the caller's order: the
+        first taught scenes are also where the identifier learns the parts, so the largest
+        blob not touching the border is taken as B and the second as A."""
+        self.arm.home()
+        scene_percept = self.perceive(self.capture())
+        blobs = [b for b in scene_percept.blobs if not b.touches_border]
+        if len(blobs) < 2:
+            raise EmpirobotError(f"teaching needs parts A and B in view, saw {len(blobs)} part(s)")
+        b_blob, a_blob = blobs[0], blobs[1]
+        self._measure_scale(b_blob)
+        qa = np.asarray(teacher.grasp_joints("A"), dtype=float)
+        qb = np.asarray(teacher.place_joints("B"), dtype=float)
+        self.arm.grip(False)
+        self._move(self.above(qa))
+        self._move(qa)
+        ma = self.marker()
+        self.arm.grip(True)
+        self._move(self.above(qa))
+        self._move(self.above(qb))
+        self._move(qb)
+        mb = self.marker()
+        self.arm.grip(False)
+        self._move(self.above(qb))
+        self.arm.home()
+        after = self.perceive(self.capture())
+        xa, xb = features_a(a_blob), features_b(b_blob)
+        t = self.taught_
+        t["xa"].append(xa)
+        t["qa"].append(qa)
+        t["xb"].append(xb)
+        t["qb"].append(qb)
+        t["pa"].append(a_blob.area)
+        t["patterns_a"].append(a_blob.pattern)
+        t["patterns_b"].append(b_blob.pattern)
+        if ma is not None:
+            t["ga"].append([a_blob.kx, a_blob.ky, _heading(a_blob)])
+            t["ma"].append(ma)
+        if mb is not None:
+            t["gb"].append([b_blob.kx, b_blob.ky])
+            t["mb"].append(mb)
+        if self.store is not None:
+            self.store.add_taught("A", xa, qa, pattern_hash(a_blob.pattern))
+            self.store.add_taught("B", xb, qb, pattern_hash(b_blob.pattern))
+        if len(t["ma"]) >= 3 and len(t["mb"]) >= 2:
+            self._fit_targets()
+            ok, dist = placed_on(
+                after,
+                b_blob,
+                float(np.mean(t["pa"])),
+                self._grasp_point,
+                self.targets.place_px(*xb),
+            )
+            return ok and dist <= self.config.tolerances.assembly_mm * self.px_per_mm()
+        return True
+
+    def _fit_targets(self) -> None:
+        t = self.taught_
+        self.targets.fit(np.array(t["ga"]), np.array(t["ma"]), np.array(t["gb"]), np.array(t["mb"]))
+
+    def _grasp_point(self, blob: Blob) -> np.ndarray:
+        return self.targets.grasp_px(blob.kx, blob.ky, _heading(blob))
+
+    def train(self) -> None:
+        """Teach the part identifier (one ART-1 network per part, trained on all taught
+        patterns until a pass changes nothing, so every taught pattern has direct access to
+        its category), fit the image targets and the task surfaces, and train both nets
+        from scratch on the taught examples."""
+        t = self.taught_
+        self.identifier = PartIdentifier(vigilance=self.settings.vigilance)
+        self.identifier.teach("A", np.array(t["patterns_a"]))
+        self.identifier.teach("B", np.array(t["patterns_b"]))
+        self._fit_targets()
+        self.surfaces["A"].fit(np.array(t["qa"]))
+        self.surfaces["B"].fit(np.array(t["qb"]))
+        self.nets.fit(np.array(t["xa"]), np.array(t["qa"]), np.array(t["xb"]), np.array(t["qb"]))
+        self.episodes_since_training = 0
+
+    def retrain(self) -> None:
+        """Retrain the nets (warm start) on the taught examples plus the memory's reliable
+        outputs (rule 4's discoveries)."""
+        t = self.taught_
+        ra, qa = self.memory.reliable("A", self.settings.reliable_threshold)
+        rb, qb = self.memory.reliable("B", self.settings.reliable_threshold)
+        Xa = np.vstack([np.array(t["xa"]), ra]) if len(ra) else np.array(t["xa"])
+        Qa = np.vstack([np.array(t["qa"]), qa]) if len(qa) else np.array(t["qa"])
+        Xb = np.vstack([np.array(t["xb"]), rb]) if len(rb) else np.array(t["xb"])
+        Qb = np.vstack([np.array(t["qb"]), qb]) if len(qb) else np.array(t["qb"])
+        self.nets.retrain(Xa, Qa, Xb, Qb)
+        self.episodes_since_training = 0
+
+    # ------------------------------------------------------------------ choosing
+    def choose(self, scene: Scene) -> tuple[Candidate, Candidate]:
+        """Rule 1 for both phases: the most reliable grasp output for A and place output
+        for B among the nets' proposals and the memory's entries, each moved onto its task
+        surface (table height, vertical approach; `empirobot.control.surface`)."""
+        if scene.a is None or scene.b is None:
+            raise EmpirobotError("part A or part B is not in view")
+        ca = self.memory.select("A", features_a(scene.a.blob), self.nets.grasp)
+        cb = self.memory.select("B", features_b(scene.b.blob), self.nets.place)
+        ca = replace(ca, q_deg=self.surfaces["A"].project(ca.q_deg))
+        cb = replace(cb, q_deg=self.surfaces["B"].project(cb.q_deg))
+        return ca, cb
+
+    # ------------------------------------------------------------------ acting
+    def _reach(self, q: np.ndarray, target_px: np.ndarray) -> tuple[np.ndarray, float, float, int]:
+        """Go to ``q``; if the marker is further than accept_mm from ``target_px``, servo it
+        there. Returns (joints used, error before, error after, servo moves)."""
+        self._move(q)
+        m = self.marker()
+        if m is None:
+            return q, float("inf"), float("inf"), 0
+        err0 = float(np.hypot(*(m - target_px)))
+        scale = self.px_per_mm()
+        if err0 <= self.settings.accept_mm * scale:
+            return q, err0, err0, 0
+        self.servo.tol_px = self.settings.servo_tol_mm * scale
+        q_now = {"q": q}
+
+        def move(shift: np.ndarray) -> None:
+            q_new = self.shifted(q, shift)  # refuses (raises) a target out of reach
+            self._move(q_new)
+            q_now["q"] = q_new
+
+        try:
+            res = self.servo.run(move, self.marker, target_px)
+        except (MarkerLost, EmpirobotError):
+            return q_now["q"], err0, float("inf"), 0
+        return q_now["q"], err0, res.error_px, res.moves
+
+    def episode(
+        self,
+        teacher: Teacher | None = None,
+        on_choice: Callable[[Scene, Candidate, Candidate], None] | None = None,
+    ) -> EpisodeResult:
+        """One episode on the scene in front of the robot (see the module docstring).
+
+        Without a teacher the robot corrects its own failures by visual servoing; with one,
+        a phase whose correction fails is shown by the teacher (rule 4 either way).
+        ``on_choice(scene, grasp, place)`` is called once rule 1 has chosen (evaluation code
+        uses it to score the choice).
+        """
+        scene = self.look()
+        if scene.a is None or scene.b is None:
+            missing = "A" if scene.a is None else "B"
+            return self._record(scene, None, None, False, f"part {missing} not found")
+        ca, cb = self.choose(scene)
+        if on_choice is not None:
+            on_choice(scene, ca, cb)
+        xa, xb = features_a(scene.a.blob), features_b(scene.b.blob)
+        changed: list[int] = []
+        accept_px = self.settings.accept_mm * self.px_per_mm()
+        # phase 1-2: approach and grasp A, carry it to B
+        target_a = self._grasp_point(scene.a.blob)
+        self.arm.grip(False)
+        try:
+            self._move(self.above(ca.q_deg))
+            qa, ea0, ea1, na = self._reach(ca.q_deg, target_a)
+            self.arm.grip(True)
+            self._move(self.above(qa))
+            self._move(self.above(cb.q_deg))
+        except EmpirobotError as exc:  # inhibited by the robot's limits: rule 3
+            changed.append(self.memory.punish("A", xa, ca))
+            self._safe_home()
+            return self._record(scene, None, None, False, f"grasp refused: {exc}", changed)
+        grasp_ok = left_its_place(scene.a.blob, self.perceive(self.capture()))
+        if not grasp_ok and teacher is not None:
+            qa, grasp_ok = self._teacher_grasp(teacher, cb.q_deg)
+            ea1, corrected_by = float("nan"), "teacher"
+        else:
+            corrected_by = "servo"
+        grasp = PhaseOutcome(ca, qa, ea0, ea1, na, ea0 > accept_px, grasp_ok)
+        changed += self._apply_rules("A", xa, grasp, corrected_by)
+        if not grasp_ok:
+            self._safe_home()
+            return self._record(scene, grasp, None, False, "A was not grasped", changed)
+        # phase 3: place A on B
+        target_b = self.targets.place_px(*xb)
+        try:
+            qb, eb0, eb1, nb = self._reach(cb.q_deg, target_b)
+            self.arm.grip(False)
+            self._move(self.above(qb))
+        except EmpirobotError as exc:
+            changed.append(self.memory.punish("B", xb, cb))
+            self.arm.grip(False)
+            self._safe_home()
+            return self._record(scene, grasp, None, False, f"place refused: {exc}", changed)
+        after = self.look()
+        ok, dist = placed_on(
+            after.percept, scene.b.blob, scene.a.blob.area, self._grasp_point, target_b
+        )
+        place_ok = ok and dist <= self.config.tolerances.assembly_mm * self.px_per_mm()
+        place = PhaseOutcome(cb, qb, eb0, eb1, nb, eb0 > accept_px, place_ok)
+        changed += self._apply_rules("B", xb, place, "servo")
+        return self._record(
+            scene, grasp, place, place_ok, "" if place_ok else "A is not on B", changed
+        )
+
+    def _teacher_grasp(self, teacher: Teacher, q_place: np.ndarray) -> tuple[np.ndarray, bool]:
+        self._safe_home()
+        before = self.see(self.capture())
+        q = np.asarray(teacher.grasp_joints("A"), dtype=float)
+        self.arm.grip(False)
+        self._move(self.above(q))
+        self._move(q)
+        self.arm.grip(True)
+        self._move(self.above(q))
+        self._move(self.above(q_place))
+        ok = before.a is not None and left_its_place(before.a.blob, self.perceive(self.capture()))
+        return q, ok
+
+    def _apply_rules(self, part: str, x: np.ndarray, ph: PhaseOutcome, source: str) -> list[int]:
+        """Rules 2-4 for one phase: the chosen output is rewarded when it was carried out
+        as chosen and its test passed; otherwise it is punished, and a correction that
+        passed the test is stored as a new output."""
+        if ph.ok and not ph.corrected:
+            return [self.memory.reward(part, x, ph.chosen)]
+        out = [self.memory.punish(part, x, ph.chosen)]
+        if ph.ok and ph.corrected:
+            out.append(self.memory.add(part, x, ph.q_used, source))
+        return out
+
+    def _safe_home(self) -> None:
+        try:
+            self.arm.grip(False)
+            self.arm.home()
+        except EmpirobotError:
+            pass
+
+    def _record(
+        self,
+        scene: Scene,
+        grasp: PhaseOutcome | None,
+        place: PhaseOutcome | None,
+        success: bool,
+        note: str,
+        changed: list[int] | None = None,
+    ) -> EpisodeResult:
+        result = EpisodeResult(scene, grasp, place, success, note)
+        self.episodes_since_training += 1
+        if self.store is not None:
+            self.store.record_episode(_episode_row(result, self.memory), self.memory, changed or [])
+        if self.episodes_since_training >= self.settings.retrain_every:
+            self.retrain()
+        return result
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, folder: str | Path) -> None:
+        """Write the nets, the identifier and the image targets into ``folder/models``."""
+        models = Path(folder) / "models"
+        self.nets.save(models)
+        self.identifier.save(models / "parts.npz")
+
+
+def _heading(blob: Blob) -> float:
+    """The blob's heading, or its axis angle when the ends cannot be told apart."""
+    if np.isfinite(blob.heading_deg):
+        return float(blob.heading_deg)
+    return float(blob.theta_deg) if np.isfinite(blob.theta_deg) else 0.0
+
+
+def _episode_row(result: EpisodeResult, memory: ReliabilityMemory) -> dict[str, Any]:
+    s = result.scene
+    row: dict[str, Any] = {"mode": "episode", "success": result.success, "note": result.note}
+    if s.a is not None:
+        row["features_a"] = features_a(s.a.blob)
+        row["pattern_hash_a"] = pattern_hash(s.a.blob.pattern)
+    if s.b is not None:
+        row["features_b"] = features_b(s.b.blob)
+        row["pattern_hash_b"] = pattern_hash(s.b.blob.pattern)
+    steps = 0
+    for key, ph in (("grasp", result.grasp), ("place", result.place)):
+        if ph is None:
+            continue
+        row[f"{key}_q"] = ph.q_used
+        row[f"{key}_source"] = "corrected" if ph.corrected else ph.chosen.source
+        row[f"{key}_ok"] = ph.ok
+        if ph.chosen.entry is not None:
+            row[f"r_{key}"] = memory.r[ph.chosen.entry]
+        steps += ph.servo_moves
+    row["servo_steps"] = steps
+    return row

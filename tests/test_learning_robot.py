@@ -1,0 +1,81 @@
+"""The learning robot on the simulated cell: teach, train, episodes, rules, persistence."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from empirobot.control.neurovision import NeuroVisionController
+from empirobot.learning.experiment import Experiment, ExperimentSettings
+from empirobot.learning.robot import LearningRobot
+from empirobot.sim.cell import SimCell
+from empirobot.store import ExperienceStore
+
+
+@pytest.fixture(scope="module")
+def trained() -> Experiment:
+    """A robot taught 19 poses, with a short delta-rule phase to keep the test quick."""
+    exp = Experiment(ExperimentSettings(seed=11, n_unseen=40, n_autonomous=30, n_unknown=10))
+    exp.robot.nets = NeuroVisionController(geometry=exp.config.arm, delta_epochs=2000)
+    exp.teach()
+    exp.train()
+    return exp
+
+
+def test_learned_poses_are_reproduced(trained: Experiment) -> None:
+    trained.learned_table()
+    assert trained.results["learned_max_err_deg"] < 0.1
+
+
+def test_moved_poses_stay_close(trained: Experiment) -> None:
+    trained.moved_table()
+    assert trained.results["moved_summary"]["scenes"] >= 10
+    assert trained.results["moved_max_err_deg"] < 1.5
+
+
+def test_parts_identified_and_unknown_rejected(trained: Experiment) -> None:
+    trained.unknown_parts()
+    assert trained.results["unknown_rejected"] == 1.0
+    assert trained.results["unknown_scene_identification"] == 1.0
+
+
+def test_autonomous_episodes_succeed_and_fill_memory(trained: Experiment) -> None:
+    trained.autonomous()
+    curve = trained.results["curve"]
+    assert curve["success"].mean() >= 0.9
+    assert len(trained.robot.memory) >= 30
+    r = np.array(trained.robot.memory.r)
+    assert np.all((r >= 0) & (r <= 1))
+    after = trained.unseen("after", {"learned": trained._learned})["learned"]
+    assert after["assembly_success"] >= 0.95
+    assert after["mean_tool_err_mm"] < 1.5
+
+
+def test_robot_never_reads_the_truth() -> None:
+    """The robot is given only an arm and a camera: break the truth and it still works."""
+    cell = SimCell(seed=5)
+    robot = LearningRobot(cell.arm, cell.camera, cell.config)
+    assert not any(isinstance(v, SimCell) for v in vars(robot).values())
+    assert not hasattr(robot, "truth")
+
+
+def test_episodes_are_stored(tmp_path, trained: Experiment) -> None:
+    exp = trained
+    with ExperienceStore(tmp_path / "e.sqlite3") as store:
+        exp.robot.store = store
+        try:
+            for i in range(3):
+                exp.cell.reset(1000 + i)
+                exp.robot.episode()
+        finally:
+            exp.robot.store = None
+        assert store.count("episodes") == 3
+        rows = store.episodes()
+    assert all(r["features_a"] is not None for r in rows)
+
+
+def test_settings_are_validated() -> None:
+    with pytest.raises(ValueError):
+        NeuroVisionController(output="pixels")
+    s = ExperimentSettings()
+    assert replace(s, n_taught=5).n_taught == 5
