@@ -46,6 +46,8 @@ MODEL_VERSION = 1
 
 Dynamics = Literal["fast", "full"]
 
+_BOOL = np.dtype(bool)
+_U64 = np.dtype(np.uint64)
 _NEW = -2  # search outcome: an uncommitted (or newly grown) node resonates
 _NONE = -1  # search outcome: every node reset and F2 may not grow
 
@@ -307,6 +309,7 @@ class ART1:
         want = max(4, math.ceil(self._nw * frac))
         self._step = self._nw // want if frac < 0.5 and self._nw >= 2 * want else 0
         self._sw = slice(0, self._nw, self._step) if self._step else slice(0, 0)
+        self._swn = (self._sw, None)  # index of the stage words as a column
         self._ns = len(range(self._nw)[self._sw])
         self._cdt = np.uint16 if M < 2**16 else np.int64  # dtype of the stage counts
         cap = max(16, self._n0)
@@ -347,15 +350,15 @@ class ART1:
         return self._n[: self._k].copy()
 
     def _pack(self, Xb: np.ndarray) -> np.ndarray:
-        """bool (n, M) -> uint64 (n, nw); bit i of a row is bit i % 64 of word i // 64."""
+        """bool (n, M) -> uint64 (n, nw); bit i of a row lies in word i // 64 (packbits order)."""
         n, m = Xb.shape
         if m != self._nw * 64:
             Xb = np.concatenate([Xb, np.zeros((n, self._nw * 64 - m), bool)], axis=1)
-        return np.packbits(Xb, axis=1, bitorder="little").view(np.uint64)
+        return np.packbits(Xb, axis=1).view(np.uint64)
 
     def _unpack(self, W: np.ndarray) -> np.ndarray:
         """Inverse of _pack: uint64 (n, nw) -> bool (n, M)."""
-        bits = np.unpackbits(np.ascontiguousarray(W).view(np.uint8), axis=1, bitorder="little")
+        bits = np.unpackbits(np.ascontiguousarray(W).view(np.uint8), axis=1)
         return bits[:, : self.n_features_in_].astype(bool)
 
     def _alloc_stage(self, cap: int) -> None:
@@ -460,13 +463,14 @@ class ART1:
             if v is None or v[0] != k or (compact and not v[5]):
                 v = self._stage_views(compact)
             _, S, A, C, P, _, P1, B = v
-            np.bitwise_and(S, xw[self._sw, None], out=A)
-            np.bitwise_count(A, out=C)
-            np.add.reduce(C, axis=0, dtype=self._cdt, out=P)  # P[0]: input on stage words
+            # (positional out= arguments: measurably cheaper than keywords at this size)
+            np.bitwise_and(S, xw[self._swn], A)
+            np.bitwise_count(A, C)
+            np.add.reduce(C, 0, self._cdt, P)  # P[0]: input bits on the stage words
             self._last_stage = int(P[0])
             r = nI - self._last_stage
             if thr - r > 0:
-                np.greater_equal(P1, thr - r, out=B)  # the looser bound P_j + r first
+                np.greater_equal(P1, thr - r, B)  # the looser bound P_j + r first
                 cand = B.nonzero()[0]
                 if cand.size > 1:
                     tight = P[1:][cand] + np.minimum(self._rem[cand], r)
@@ -678,9 +682,11 @@ class ART1:
 
     def predict_one(self, x: Any) -> int:
         """`predict` for a single (M,) input, with less overhead: the category or -1."""
-        self._check_fitted()
-        M = self.n_features_in_
-        if not (isinstance(x, np.ndarray) and x.dtype == np.bool_ and x.shape == (M,)):
+        try:
+            M = self.n_features_in_
+        except AttributeError:
+            self._check_fitted()
+        if not (type(x) is np.ndarray and x.dtype is _BOOL and x.shape == (M,)):
             x = check_binary(x, M)
             if x.shape[0] != 1:
                 raise ValueError(f"predict_one takes one input of shape (M,), got {x.shape}")
@@ -688,14 +694,17 @@ class ART1:
         if self.dynamics == "full":
             return int(self.predict(x)[0])
         if self._nw * 64 == M and x.flags.c_contiguous:
-            xw = np.packbits(x, bitorder="little").view(np.uint64)
+            xw = np.packbits(x).view(_U64)
         else:
             xw = self._pack(x[None])[0]
         xi = int.from_bytes(xw.data, "little")
         nI = xi.bit_count()
         if nI == 0:
             return -1
-        return max(self._decide(*self._best_passing(xw, nI, True, xi), nI), -1)
+        j, a = self._best_passing(xw, nI, True, xi)
+        if j >= 0 and self._k >= self._n0:  # no uncommitted node in the search: j wins
+            return j
+        return max(self._decide(j, a, nI), -1)
 
     def explain(self, x: Any) -> Explanation:
         """The search for one input (M,) without learning: nodes tried with choice and
