@@ -836,7 +836,139 @@ def calibrate_cmd(
     con.print(f"wrote the calibration to {cell}")
 
 
+# --------------------------------------------------------------------------- run
+
+
+def _scene_seed(seed: int, stream: int, i: int) -> int:
+    import numpy as np
+
+    return int(np.random.SeedSequence([seed, stream, i]).generate_state(1)[0])
+
+
+def _episode_line(i: int, r: Any) -> str:
+    def phase(name: str, ph: Any) -> str:
+        if ph is None:
+            return f"{name} -"
+        fix = f", corrected in {ph.servo_moves} move(s)" if ph.corrected else ""
+        return (
+            f"{name} {ph.chosen.source} r={ph.chosen.reliability:.2f} "
+            f"err {ph.error_before_px:.1f} -> {ph.error_after_px:.1f} px{fix}"
+            + ("" if ph.ok else " FAILED")
+        )
+
+    verdict = "[green]A on B[/]" if r.success else f"[red]failed[/] ({r.note})"
+    return f"episode {i}: {verdict}; {phase('grasp', r.grasp)}; {phase('place', r.place)}"
+
+
+def run_cmd(
+    arm_kind: Annotated[str, typer.Option("--arm", help="sim or ssc32")] = "sim",
+    port: PortOpt = None,
+    camera_spec: Annotated[
+        str, typer.Option("--camera", help="sim, a device index (0), a folder or a video")
+    ] = "sim",
+    episodes: Annotated[int, typer.Option("--episodes", help="episodes to run")] = 10,
+    teacher: Annotated[
+        bool,
+        typer.Option(
+            "--teacher", help="a teacher shows the pose after a failed phase (a person: keys)"
+        ),
+    ] = False,
+    teach_n: Annotated[
+        int, typer.Option("--teach", help="scenes to teach first when nothing is learned yet")
+    ] = 6,
+    cell: CellOpt = None,
+    data: Annotated[
+        Path, typer.Option("--data", help="the robot's data folder (continued from)")
+    ] = Path("empirobot-data"),
+    baud: BaudOpt = 9600,
+    seed: Annotated[int, typer.Option("--seed", help="scene seed of the simulated cell")] = 0,
+) -> None:
+    """The learning robot: episodes of see, grasp A, place on B, test, learn."""
+    from rich.markup import escape
+
+    from empirobot.errors import EmpirobotError
+    from empirobot.learning.robot import LearningRobot
+    from empirobot.robot.factory import make_camera, make_cell
+    from empirobot.store import ExperienceStore
+
+    if episodes < 0 or teach_n < 0:
+        raise EmpirobotError("--episodes and --teach must be >= 0")
+    if cell is None and (data / "cell.toml").exists():
+        cell = data / "cell.toml"
+    config = _load_config(cell)
+    sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
+    arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
+    camera = make_camera(camera_spec, cell=sim, config=config)
+    real = arm_kind != "sim"
+    con = console()
+    tty = _is_tty(sys.stdin) and con.is_terminal
+    successes = done = 0
+    try:
+        with _stopping(arm), ExperienceStore(data / "experience.sqlite3") as store:
+            opener = getattr(arm, "open", None)
+            if callable(opener):
+                opener()
+            robot = LearningRobot(arm, camera, config, store=store, data_dir=data)
+            if (data / "models" / "robot.npz").exists():
+                robot.load(data)
+                con.print(
+                    f"continuing from {escape(str(data))}: {len(robot.memory)} memory entries"
+                )
+            with key_reader() as keys:
+                show = JogTeacher(arm, keys, con, live=tty) if real else sim.teacher
+
+                def next_scene(stream: int, i: int, what: str) -> bool:
+                    if not real:
+                        sim.reset(_scene_seed(seed, stream, i))
+                        return True
+                    con.print(f"{what}: lay parts A and B apart in view, then Enter (q: stop)")
+                    for key in keys:
+                        if key == "q":
+                            return False
+                        if key == "\n":
+                            return True
+                    return False
+
+                if not robot.trained:
+                    if real and not teacher:
+                        raise EmpirobotError(
+                            f"nothing learned yet in {data}: run with --teacher to show "
+                            f"{teach_n} scenes first"
+                        )
+                    if teach_n < 2:
+                        raise EmpirobotError("--teach: the nets need at least 2 taught scenes")
+                    for i in range(teach_n):
+                        if not next_scene(1, i, f"teaching scene {i + 1}/{teach_n}"):
+                            raise EmpirobotError("teaching stopped before the robot learned")
+                        ok = robot.teach(show)
+                        con.print(
+                            f"taught scene {i + 1}/{teach_n}: "
+                            + ("ok" if ok else "the camera test failed")
+                        )
+                    robot.train()
+                    con.print(f"trained on {teach_n} taught scenes")
+                start = store.count("episodes")  # new scenes after a restart
+                for i in range(episodes):
+                    if not next_scene(3, start + i, f"episode {i + 1}/{episodes}"):
+                        break
+                    result = robot.episode(show if teacher else None)
+                    done += 1
+                    successes += bool(result.success)
+                    con.print(_episode_line(i + 1, result), soft_wrap=True)
+            robot.save(data)
+            arm.home()
+    except TeachingAbandoned as exc:
+        raise EmpirobotError(str(exc)) from None
+    finally:
+        arm.close()
+        camera.close()
+    con.print(
+        f"{successes}/{done} assemblies succeeded; what was learned is in {escape(str(data))}"
+    )
+
+
 def register(app: typer.Typer) -> None:
     app.command("teach")(user_errors(teach_cmd))
     app.command("doctor")(user_errors(doctor_cmd))
     app.command("calibrate")(user_errors(calibrate_cmd))
+    app.command("run")(user_errors(run_cmd))
