@@ -668,6 +668,8 @@ class ART1:
         """Category per row, int64 (n,); -1 where no committed node resonates (unknown) or the
         row is all zero. No side effects."""
         self._check_fitted()
+        if type(X) is np.ndarray and X.ndim == 1 and X.dtype is _BOOL and self.dynamics == "fast":
+            return np.array([self.predict_one(X)], dtype=np.int64)  # one pattern: lean path
         Xb = check_binary(X, self.n_features_in_)
         if self.dynamics == "full":
             return self.predict_details(Xb).category
