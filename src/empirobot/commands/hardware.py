@@ -34,6 +34,10 @@ TEACH_KEYS = (
     "1-4 joint  +/- step  f/c fine/coarse  g gripper\n"
     "a record grasp of A  b record place on B  h home + look  q quit"
 )
+JOG_KEYS = (
+    "1-4 joint  +/- step  f/c fine/coarse  g gripper\n"
+    "Enter (or {confirm}) this is the pose  h home  q quit"
+)
 CSV_COLUMNS = (
     "part",
     "look",
@@ -211,7 +215,15 @@ class TeachState:
         return self.fine_deg if self.fine else self.coarse_deg
 
 
-def _teach_screen(state: TeachState, arm: Any, title: str, out: Path, camera: str) -> Any:
+def _teach_screen(
+    state: TeachState,
+    arm: Any,
+    title: str,
+    out: Path | None = None,
+    camera: str | None = None,
+    keys: str = TEACH_KEYS,
+) -> Any:
+    """The teach screen; without `out` (the JogTeacher) no parts and no records."""
     from rich.console import Group
     from rich.panel import Panel
     from rich.table import Table
@@ -238,7 +250,7 @@ def _teach_screen(state: TeachState, arm: Any, title: str, out: Path, camera: st
         )
     step = f"{'fine' if state.fine else 'coarse'} {state.step_deg:g} deg"
     grip = "closed" if state.gripper_closed else "open"
-    status = f"gripper {grip}    step {step}    camera {camera}"
+    status = f"gripper {grip}    step {step}" + (f"    camera {camera}" if camera else "")
     parts = Table(box=None, pad_edge=False, header_style="bold")
     for col in ("part", "Kx px", "Ky px", "theta deg", "heading deg", "area px"):
         parts.add_column(col, justify="right" if col != "part" else "left")
@@ -258,19 +270,16 @@ def _teach_screen(state: TeachState, arm: Any, title: str, out: Path, camera: st
         if state.parts
         else f"no parts seen (look {state.look}, threshold {state.threshold})"
     )
-    body = Group(
-        joints,
-        "",
-        status,
-        "",
-        seen,
-        parts,
-        "",
-        f"recorded {n_a} grasp(s) of A, {n_b} placement(s) on B -> {out}",
-        f"last: {state.message}",
-        "",
-        "keys: " + TEACH_KEYS.replace("\n", "\n      "),
-    )
+    lines: list[Any] = [joints, "", status, ""]
+    if out is not None:
+        lines += [
+            seen,
+            parts,
+            "",
+            f"recorded {n_a} grasp(s) of A, {n_b} placement(s) on B -> {out}",
+        ]
+    lines += [f"last: {state.message}", "", "keys: " + keys.replace("\n", "\n      ")]
+    body = Group(*lines)
     return Panel(body, title=title, expand=False)
 
 
@@ -409,7 +418,7 @@ def teach_cmd(
     camera_spec: Annotated[
         str,
         typer.Option(
-            "--camera", help="sim, a device index (0), a folder of images or a video file"
+            "--camera", help="sim, a device index (0), or a folder of images / a video (looped)"
         ),
     ] = "sim",
     cell: CellOpt = None,
@@ -426,7 +435,7 @@ def teach_cmd(
     existing = _read_existing(out)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
-    camera = make_camera(camera_spec, cell=sim, config=config)
+    camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
     con = console()
     tty = _is_tty(sys.stdin) and con.is_terminal
     where = f" on {port}" if arm_kind == "ssc32" else ""
@@ -508,7 +517,7 @@ class JogTeacher:
         title = f"teacher: {what}"
 
         def screen() -> Any:
-            return _teach_screen(state, arm, title, Path("-"), "-")
+            return _teach_screen(state, arm, title, keys=JOG_KEYS.format(confirm=confirm))
 
         def step(key: str) -> bool | None:  # True: confirmed
             if key in ("\n", confirm):
@@ -864,7 +873,10 @@ def run_cmd(
     arm_kind: Annotated[str, typer.Option("--arm", help="sim or ssc32")] = "sim",
     port: PortOpt = None,
     camera_spec: Annotated[
-        str, typer.Option("--camera", help="sim, a device index (0), a folder or a video")
+        str,
+        typer.Option(
+            "--camera", help="sim, a device index (0), or a folder of images / a video (looped)"
+        ),
     ] = "sim",
     episodes: Annotated[int, typer.Option("--episodes", help="episodes to run")] = 10,
     teacher: Annotated[
@@ -898,7 +910,7 @@ def run_cmd(
     config = _load_config(cell)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
-    camera = make_camera(camera_spec, cell=sim, config=config)
+    camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
     real = arm_kind != "sim"
     con = console()
     tty = _is_tty(sys.stdin) and con.is_terminal
