@@ -25,8 +25,12 @@ app(sys.argv[1:], prog_name="empirobot")
 """
 
 
+SOCKET = f"empirobot-test-{os.getpid()}"  # a private tmux server, never the user's
+
+
 def _tmux(*args: str) -> str:
-    return subprocess.run(["tmux", *args], capture_output=True, text=True, check=False).stdout
+    cmd = ["tmux", "-L", SOCKET, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, check=False).stdout
 
 
 def _wait_screen(session: str, text: str, timeout: float = 20.0) -> str:
@@ -58,7 +62,10 @@ def session(tmp_path: Path):
         try:
             yield name, board, tmp_path
         finally:
-            _tmux("kill-session", "-t", name)
+            sock = _tmux("display-message", "-p", "#{socket_path}").strip()
+            _tmux("kill-server")  # the private server only (-L SOCKET)
+            if sock:
+                Path(sock).unlink(missing_ok=True)
 
 
 def test_teach_in_a_terminal(session) -> None:
