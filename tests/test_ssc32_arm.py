@@ -195,3 +195,11 @@ def test_gripper_pulses_from_config() -> None:
         assert board.pulse(7) == 1900 and arm.gripper_closed is True
         arm.grip(False)
         assert board.pulse(7) == 1200 and arm.gripper_closed is False
+
+
+def test_missing_pyserial_says_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "serial", None)  # import serial -> ImportError
+    with pytest.raises(SSC32Error, match=r"pip install empirobot\[arm\]"):
+        SSC32Arm(port="/dev/ttyUSB0").open()

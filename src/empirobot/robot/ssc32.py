@@ -235,7 +235,7 @@ def _monotonic() -> float:
 def _open_serial(port: str, baud: int, timeout: float) -> Any:
     try:
         import serial
-    except ImportError:  # pragma: no cover - pyserial is in the dev environment
+    except ImportError:
         raise SSC32Error("the SSC-32 driver needs pyserial: pip install empirobot[arm]") from None
     try:
         return serial.serial_for_url(
