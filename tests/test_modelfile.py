@@ -30,7 +30,7 @@ def test_wrong_kind_and_version(tmp_path: Path) -> None:
 def test_damaged_and_foreign(tmp_path: Path) -> None:
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
-    with pytest.raises(ModelFileError, match="bad.npz"):
+    with pytest.raises(ModelFileError, match=r"bad\.npz"):
         load_model(bad, "toy", 1)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, w=np.zeros(3))

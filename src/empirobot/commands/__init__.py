@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim", "art1")
+GROUPS: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim", "art1", "robot")
 
 
 def register_all(app: typer.Typer) -> None:

@@ -150,9 +150,11 @@ class Experiment:
         return rows
 
     def train(self) -> None:
-        """Step 2: the image targets, ART-1 (already taught) and both backprop nets."""
+        """Step 2: ART-1, the image targets, the task surfaces and both backprop nets."""
         t0 = time.perf_counter()
+        self._tick("train", 0, 1)
         self.robot.train()
+        self._tick("train", 1, 1)
         self.results["train_seconds"] = time.perf_counter() - t0
 
     def score_scene(self, controller: Controller, scene: Scene) -> SceneScore:

@@ -34,6 +34,7 @@ from empirobot.control.surface import TaskSurface
 from empirobot.control.targets import ImageTargets
 from empirobot.errors import EmpirobotError
 from empirobot.learning.scene import Scene, SeenPart, left_its_place, placed_on
+from empirobot.modelfile import load_model, save_model
 from empirobot.nets.part_identifier import PartIdentifier
 from empirobot.robot import kinematics as kin
 from empirobot.robot.interfaces import Arm, Camera, Teacher
@@ -46,7 +47,8 @@ from empirobot.vision.perceive import Blob, perceive
 class RobotSettings:
     """How the learning robot behaves. Pixels, mm, degrees.
 
-    ``vigilance``: ART-1 vigilance of the part identifier (see `empirobot.nets.part_identifier`).
+    ``vigilance``, ``accept``: ART-1 vigilance of the part identifier and its looser
+    recognition threshold (see `empirobot.nets.part_identifier`).
     ``accept_mm``: a chosen output is taken as carried out when the camera sees the marker
     within this distance of its target (converted to pixels with the scale the robot
     measures from part B's known size); otherwise it is corrected by visual servoing.
@@ -55,7 +57,8 @@ class RobotSettings:
     retrainings. ``neighbourhood``: the memory's neighbourhood radius per feature.
     """
 
-    vigilance: float = 0.7
+    vigilance: float = 0.8
+    accept: float = 0.65
     accept_mm: float = 0.6
     servo_tol_mm: float = 0.3
     approach_mm: float = 40.0
@@ -103,6 +106,7 @@ class LearningRobot:
     settings: RobotSettings = field(default_factory=RobotSettings)
     nets: NeuroVisionController = field(default_factory=NeuroVisionController)
     store: ExperienceStore | None = None
+    data_dir: Path | None = None
     identifier: PartIdentifier = field(init=False)
     memory: ReliabilityMemory = field(init=False)
     targets: ImageTargets = field(default_factory=ImageTargets, init=False)
@@ -114,7 +118,9 @@ class LearningRobot:
 
     def __post_init__(self) -> None:
         self.nets.geometry = self.config.arm
-        self.identifier = PartIdentifier(vigilance=self.settings.vigilance)
+        self.identifier = PartIdentifier(
+            vigilance=self.settings.vigilance, accept=self.settings.accept
+        )
         self.memory = ReliabilityMemory(
             scales={
                 "A": np.array(self.settings.neighbourhood_a),
@@ -281,7 +287,9 @@ class LearningRobot:
         its category), fit the image targets and the task surfaces, and train both nets
         from scratch on the taught examples."""
         t = self.taught_
-        self.identifier = PartIdentifier(vigilance=self.settings.vigilance)
+        self.identifier = PartIdentifier(
+            vigilance=self.settings.vigilance, accept=self.settings.accept
+        )
         self.identifier.teach("A", np.array(t["patterns_a"]))
         self.identifier.teach("B", np.array(t["patterns_b"]))
         self._fit_targets()
@@ -289,6 +297,8 @@ class LearningRobot:
         self.surfaces["B"].fit(np.array(t["qb"]))
         self.nets.fit(np.array(t["xa"]), np.array(t["qa"]), np.array(t["xb"]), np.array(t["qb"]))
         self.episodes_since_training = 0
+        if self.data_dir is not None:
+            self.save(self.data_dir)
 
     def retrain(self) -> None:
         """Retrain the nets (warm start) on the taught examples plus the memory's reliable
@@ -302,6 +312,8 @@ class LearningRobot:
         Qb = np.vstack([np.array(t["qb"]), qb]) if len(qb) else np.array(t["qb"])
         self.nets.retrain(Xa, Qa, Xb, Qb)
         self.episodes_since_training = 0
+        if self.data_dir is not None:
+            self.save(self.data_dir)
 
     # ------------------------------------------------------------------ choosing
     def choose(self, scene: Scene) -> tuple[Candidate, Candidate]:
@@ -460,10 +472,63 @@ class LearningRobot:
 
     # ------------------------------------------------------------------ persistence
     def save(self, folder: str | Path) -> None:
-        """Write the nets, the identifier and the image targets into ``folder/models``."""
+        """Write what the robot learned into ``folder/models``: both nets, the part
+        identifier, and its taught examples, image targets, task surfaces, image scale and
+        servo Jacobian (``robot.npz``), each file atomically. The memory of reliabilities
+        lives in the experience store."""
         models = Path(folder) / "models"
         self.nets.save(models)
         self.identifier.save(models / "parts.npz")
+        t = self.taught_
+        arrays: dict[str, np.ndarray] = {}
+        for key, value in t.items():
+            if value:
+                arrays[f"taught_{key}"] = np.asarray(value)
+        if self.targets.grasp_w_ is not None and self.targets.place_w_ is not None:
+            arrays["targets_grasp"], arrays["targets_place"] = (
+                self.targets.grasp_w_,
+                self.targets.place_w_,
+            )
+        for name, surf in self.surfaces.items():
+            if surf.coef_ is not None:
+                arrays[f"surface_{name}"] = surf.coef_
+        if self.servo.jacobian_ is not None:
+            arrays["servo_jacobian"] = self.servo.jacobian_
+        params = {
+            "px_per_mm": self.px_per_mm_,
+            "episodes_since_training": self.episodes_since_training,
+        }
+        save_model(models / "robot.npz", ROBOT_KIND, ROBOT_VERSION, params, arrays)
+
+    def load(self, folder: str | Path) -> LearningRobot:
+        """Read what `save` wrote (and, with a store, the memory); returns self."""
+        models = Path(folder) / "models"
+        params, arrays = load_model(models / "robot.npz", ROBOT_KIND, ROBOT_VERSION)
+        self.nets.load(models)
+        self.identifier = PartIdentifier.load(models / "parts.npz")
+        for key in self.taught_:
+            a = arrays.get(f"taught_{key}")
+            self.taught_[key] = [] if a is None else list(a)
+        if "targets_grasp" in arrays:
+            self.targets.grasp_w_ = arrays["targets_grasp"]
+            self.targets.place_w_ = arrays["targets_place"]
+        for name, surf in self.surfaces.items():
+            surf.coef_ = arrays.get(f"surface_{name}")
+        self.servo.jacobian_ = arrays.get("servo_jacobian")
+        self.px_per_mm_ = params["px_per_mm"]
+        self.episodes_since_training = int(params["episodes_since_training"])
+        if self.store is not None and len(self.memory) == 0:
+            self.store.load_memory(self.memory)
+        return self
+
+    @property
+    def trained(self) -> bool:
+        """Whether the robot has been taught and trained."""
+        return self.nets.net_a_ is not None
+
+
+ROBOT_KIND = "learning-robot"
+ROBOT_VERSION = 1
 
 
 def _heading(blob: Blob) -> float:

@@ -62,7 +62,7 @@ class Identification:
 def canonical_pattern(
     pattern: np.ndarray,
     *,
-    max_anisotropy: float = 0.05,
+    max_anisotropy: float = 0.2,
     min_symmetry: float = 0.1,
     orders: tuple[int, ...] = (3, 4, 6),
 ) -> np.ndarray:
@@ -126,6 +126,13 @@ class PartIdentifier:
 
     vigilance, L, n_initial, max_categories, dynamics: the networks' parameters (ART1).
     min_coverage in [0, 1]: the template coverage a claim needs (0: the paper's rule alone).
+    accept in (0, vigilance] or None: *beyond* the paper, recognition may be looser than
+    learning. A pattern that resonates with no category at the learning vigilance is still
+    claimed by the category with the highest similarity when that similarity is at least
+    ``accept`` (None: ``accept`` = vigilance, the paper's rule). With fast learning a
+    template shrinks to what its patterns share, so a new view of a known part can land just
+    below the vigilance it was learned at; accept = 0.65 with vigilance 0.8 keeps those
+    known while an unknown part, far below either, stays rejected.
     canonicalize: pass square patterns through `canonical_pattern` before teaching and
     identifying (turns symmetric parts whose principal axis is undefined to one angle).
     """
@@ -140,6 +147,7 @@ class PartIdentifier:
         dynamics: str = "fast",
         min_coverage: float = 0.5,
         canonicalize: bool = True,
+        accept: float | None = None,
     ) -> None:
         if isinstance(min_coverage, bool) or not 0.0 <= float(min_coverage) <= 1.0:
             raise ValueError(f"min_coverage must be in [0, 1], got {min_coverage!r}")
@@ -150,6 +158,11 @@ class PartIdentifier:
         self.max_categories = max_categories
         self.dynamics = dynamics
         self.min_coverage = float(min_coverage)
+        if accept is not None and (isinstance(accept, bool) or not 0.0 < accept <= vigilance):
+            raise ValueError(
+                f"accept must be None or in (0, vigilance={vigilance}], got {accept!r}"
+            )
+        self.accept = None if accept is None else float(accept)
         self.canonicalize = bool(canonicalize)
         self.nets: dict[str, ART1] = {}
 
@@ -209,14 +222,20 @@ class PartIdentifier:
             net = self.nets[name]
             e = net.explain(x)
             total_iterations += e.iterations
-            top_similarity = max(top_similarity, e.similarity)
-            if e.category < 0:
+            category, similarity = e.category, e.similarity
+            if category < 0 and self.accept is not None and net.n_categories_ > 0 and n_on:
+                overlaps = net.templates_ @ x.astype(np.int64)  # |I AND T_j| for every j
+                j = int(np.argmax(overlaps))  # ties: lowest index
+                if overlaps[j] >= self.accept * n_on:
+                    category, similarity = j, float(overlaps[j]) / n_on
+            top_similarity = max(top_similarity, similarity)
+            if category < 0:
                 continue
-            overlap = round(e.similarity * n_on)  # |I AND T_J|
-            coverage = overlap / int(net.template_sizes_[e.category])
+            overlap = round(similarity * n_on)  # |I AND T_J|
+            coverage = overlap / int(net.template_sizes_[category])
             if coverage < self.min_coverage:
                 continue
-            key = (-e.similarity, -coverage, name, e.category, e.iterations)
+            key = (-similarity, -coverage, name, category, e.iterations)
             if best is None or key < best:
                 best = key
         if best is None:
@@ -250,6 +269,7 @@ class PartIdentifier:
             "dynamics": self.dynamics,
             "min_coverage": self.min_coverage,
             "canonicalize": self.canonicalize,
+            "accept": self.accept,
             "nets": nets,
         }
         save_model(path, MODEL_KIND, MODEL_VERSION, params, arrays)
@@ -269,6 +289,7 @@ class PartIdentifier:
                 dynamics=params["dynamics"],
                 min_coverage=params["min_coverage"],
                 canonicalize=params["canonicalize"],
+                accept=params.get("accept"),
             )
             entries = list(params["nets"])
         except (KeyError, TypeError, ValueError) as exc:

@@ -1,0 +1,263 @@
+"""The learning robot's report: the demo's tables beside the paper's numbers, and the
+pictures (a camera frame, the binary image with blobs and axes, ART-1 templates, the nets'
+learning curves, the autonomous learning curve)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from empirobot.datasets import paper_rows
+from empirobot.report.figures import (
+    image_png,
+    learning_curve_png,
+    loss_curves_png,
+    templates_png,
+)
+from empirobot.report.html import Figure, Section, Table
+
+#: The demo's targets: (summary key path, comparison, target, the paper's figure).
+TARGETS: tuple[tuple[str, str, float, str], ...] = (
+    ("learned_max_err_deg", "<=", 0.1, "about 1 deg"),
+    ("moved_max_err_deg", "<=", 1.0, "up to 5 deg"),
+    ("unseen_after.assembly_success", ">=", 0.99, "not measured"),
+    ("unseen_after.mean_tool_err_mm", "<=", 1.0, "not measured"),
+    ("identification_accuracy", ">=", 1.0, "not measured"),
+    ("unknown_rejected", ">=", 1.0, "not measured"),
+    ("seconds", "<=", 90.0, "-"),
+)
+
+
+def lookup(summary: dict[str, Any], path: str) -> float | None:
+    """A value of the summary by dotted path ("unseen_after.max_err_deg")."""
+    v: Any = summary
+    for k in path.split("."):
+        if not isinstance(v, dict) or k not in v:
+            return None
+        v = v[k]
+    return None if v is None else float(v)
+
+
+def target_rows(summary: dict[str, Any]) -> list[list[str]]:
+    """Rows (what, target, empirobot, paper, met?) of the targets table."""
+    rows = []
+    for key, op, target, paper in TARGETS:
+        v = lookup(summary, key)
+        met = v is not None and (v <= target if op == "<=" else v >= target)
+        rows.append(
+            [
+                key,
+                f"{op} {target:g}",
+                "-" if v is None else f"{v:.4g}",
+                paper,
+                "yes" if met else "NO",
+            ]
+        )
+    return rows
+
+
+def fmt(v: Any, digits: int = 2) -> str:
+    """A number for a table cell."""
+    if v is None:
+        return "-"
+    if isinstance(v, float | np.floating):
+        return f"{v:.{digits}f}"
+    return str(v)
+
+
+def joints(q: np.ndarray, digits: int = 2) -> str:
+    """Four joint angles as one table cell."""
+    return " ".join(f"{a:.{digits}f}" for a in np.asarray(q, dtype=float))
+
+
+STAT_ROWS = (
+    ("max joint err, deg", "max_err_deg", 2),
+    ("mean joint err, deg", "mean_err_deg", 3),
+    ("mean tool err, mm", "mean_tool_err_mm", 3),
+    ("max tool err, mm", "max_tool_err_mm", 2),
+    ("grasp success", "grasp_success", 3),
+    ("assembly success", "assembly_success", 3),
+)
+
+
+def comparison_table(summary: dict[str, Any]) -> Table:
+    """The unseen-scene statistics of every controller side by side."""
+    cols = [
+        ("taught 19", "unseen_before"),
+        ("after auto", "unseen_after"),
+        ("geom. nominal", "geometric_nominal"),
+        ("geom. true", "geometric_true"),
+    ]
+    rows = []
+    for label, key, digits in STAT_ROWS:
+        rows.append([label] + [fmt((summary.get(c) or {}).get(key), digits) for _, c in cols])
+    n = (summary.get("unseen_before") or {}).get("scenes", 0)
+    return Table(
+        ["open loop"] + [c for c, _ in cols],
+        rows,
+        caption=f"{n} unseen random scenes anywhere in the reachable region",
+    )
+
+
+def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> list[Section]:
+    """The report's sections for a finished `Experiment`; ``frames`` holds "frame" (a
+    camera frame) and "fig2" (the binary image with blobs drawn)."""
+    r = exp.results
+    secs = []
+    secs.append(
+        Section(
+            "Targets",
+            [
+                f"Seed {summary.get('seed')}; the whole demo took"
+                f" {fmt(summary.get('seconds'), 1)} s."
+            ],
+            [Table(["what", "target", "empirobot", "paper", "met"], target_rows(summary))],
+        )
+    )
+    secs.append(
+        Section(
+            "The cell and what the camera sees",
+            [
+                "The simulated cell's camera frame (640 x 480, BGR) and, as in the paper's Fig. 2,"
+                " the binary image with each blob's outline, centroid and principal axis."
+            ],
+            figures=[
+                Figure(image_png(frames["frame"]), "camera frame"),
+                Figure(image_png(frames["fig2"]), "binary image, blobs and axes (Fig. 2)"),
+            ],
+        )
+    )
+    taught = r.get("taught", [])
+    rows = [
+        [
+            i + 1,
+            fmt(t["a_kx"], 1),
+            fmt(t["a_ky"], 1),
+            fmt(t["a_theta"], 1),
+            fmt(t["b_kx"], 1),
+            fmt(t["b_ky"], 1),
+            joints(t["grasp"]),
+            joints(t["place"]),
+        ]
+        for i, t in enumerate(taught)
+    ]
+    paper = paper_rows()
+    prow = [
+        [int(n), *[fmt(v, 1) for v in fa], *[fmt(v, 1) for v in fb], joints(da, 1), joints(db, 1)]
+        for n, fa, fb, da, db in zip(
+            paper.A.rows,
+            paper.A.features,
+            paper.B.features,
+            paper.A.desired,
+            paper.B.desired,
+            strict=True,
+        )
+    ]
+    secs.append(
+        Section(
+            "Tables 1-2: the taught poses",
+            [
+                "Features in full-image pixels and degrees (the paper's were in its 80 x 80"
+                " subfield units); desired joints from the teacher, degrees."
+            ],
+            [
+                Table(
+                    ["pose", "A Kx", "A Ky", "A theta", "B Kx", "B Ky", "A joints", "B joints"],
+                    rows,
+                    caption="empirobot (simulated cell)",
+                ),
+                Table(
+                    ["row", "A Kx", "A Ky", "A theta", "B Kx", "B Ky", "A joints", "B joints"],
+                    prow,
+                    caption="the paper (published rows)",
+                ),
+            ],
+        )
+    )
+    learned = r.get("learned_rows", [])
+    lrows = [
+        [
+            i + 1,
+            joints(t["grasp"]),
+            joints(lr["grasp_final"]),
+            joints(t["place"]),
+            joints(lr["place_final"]),
+            fmt(float(lr["err"].max()), 4),
+        ]
+        for i, (t, lr) in enumerate(zip(taught, learned, strict=False))
+    ]
+    secs.append(
+        Section(
+            "Table 3: learned poses, desired vs final",
+            [
+                f"Max joint error {fmt(summary.get('learned_max_err_deg'), 4)} deg (the paper:"
+                " about 1 deg)."
+            ],
+            [Table(["pose", "A desired", "A final", "B desired", "B final", "max err"], lrows)],
+            [
+                Figure(
+                    loss_curves_png(exp.robot.nets.loss_curves()),
+                    "training loss of the two nets (Fig. 7): delta rule, then LM",
+                )
+            ],
+        )
+    )
+    ms = r.get("moved_summary", {})
+    secs.append(
+        Section(
+            "Tables 4-5: poses moved slightly",
+            [
+                f"Each taught scene with its parts moved {exp.settings.moved_mm:g} mm and A turned"
+                f" up to {exp.settings.moved_deg:g} deg: max joint error"
+                f" {fmt(ms.get('max_err_deg'), 3)} deg, mean"
+                f" {fmt(ms.get('mean_err_deg'), 3)} deg, mean tool error"
+                f" {fmt(ms.get('mean_tool_err_mm'), 3)} mm (the paper: up to 5 deg)."
+            ],
+        )
+    )
+    secs.append(
+        Section(
+            "Unseen scenes: learned vs the geometric baseline",
+            [
+                "Open loop: the joints chosen from one frame are carried out with no camera"
+                " feedback and judged by the cell's rules. The geometric baseline (eq. 10-11) needs"
+                " the camera calibration and the servo offsets; with the nominal ones it misses."
+            ],
+            [comparison_table(summary)],
+        )
+    )
+    curve = r.get("curve")
+    if curve is not None:
+        secs.append(
+            Section(
+                "Autonomous learning",
+                [
+                    f"{len(curve['success'])} episodes with no teacher: the robot tests each phase"
+                    " with the camera, corrects a miss by visual servoing (rule 4), and retrains"
+                    f" its nets; {summary.get('memory_entries')} outputs in the memory of"
+                    " reliabilities."
+                ],
+                figures=[
+                    Figure(
+                        learning_curve_png(
+                            curve["success"], curve["tool_err_mm"], curve["corrected"]
+                        ),
+                        "learning curve",
+                    )
+                ],
+            )
+        )
+    tmpl = {name: net.templates_ for name, net in exp.robot.identifier.nets.items()}
+    secs.append(
+        Section(
+            "ART-1 templates (Fig. 4)",
+            [
+                f"One ART-1 network per part, vigilance {exp.robot.identifier.vigilance:g};"
+                f" identification accuracy {fmt(summary.get('identification_accuracy'), 3)},"
+                f" unknown part rejected {fmt(summary.get('unknown_rejected'), 3)}."
+            ],
+            figures=[Figure(templates_png(tmpl), "learned templates")],
+        )
+    )
+    return secs
