@@ -19,6 +19,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def test_moving_average() -> None:
     np.testing.assert_allclose(moving_average(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
     assert moving_average(np.array([]), 3).size == 0
+    np.testing.assert_allclose(moving_average(np.array([1.0, np.nan, 5.0]), 2), [1, 1, 5])
 
 
 def test_figures_are_pngs() -> None:

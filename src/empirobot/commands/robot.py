@@ -1,4 +1,5 @@
-"""`empirobot demo`, `learn`, `report` and `run`: the learning robot."""
+"""`empirobot demo`, `learn` and `report`: the learning robot on the simulated cell (its
+runs on a real arm are `empirobot run`, in `empirobot.commands.hardware`)."""
 
 from __future__ import annotations
 
@@ -258,7 +259,34 @@ def learn(
         )
 
 
+@user_errors
+def report(
+    data: Annotated[Path, typer.Option("--data", help=DATA_HELP)] = DEFAULT_DATA,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="HTML file (default DATA/report.html).")
+    ] = None,
+) -> None:
+    """Write the HTML report of a robot's data folder: its experience, learning curve,
+    memory of reliabilities and ART-1 templates."""
+    from empirobot.errors import EmpirobotError
+    from empirobot.nets.part_identifier import PartIdentifier
+    from empirobot.report.html import write_report
+    from empirobot.report.robot_report import data_sections
+    from empirobot.store import ExperienceStore
+
+    db = data / "experience.sqlite3"
+    if not db.is_file():
+        raise EmpirobotError(f"{data}: no experience.sqlite3 here; run `empirobot learn` first")
+    parts = data / "models" / "parts.npz"
+    identifier = PartIdentifier.load(parts) if parts.is_file() else None
+    with ExperienceStore(db) as store:
+        sections = data_sections(store, identifier)
+    path = write_report(out or data / "report.html", f"empirobot report: {data}", sections)
+    console().print(f"wrote {path}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add demo, learn, report and run to the app."""
+    """Add demo, learn and report to the app (run is in `empirobot.commands.hardware`)."""
     app.command()(demo)
     app.command()(learn)
+    app.command()(report)

@@ -156,6 +156,7 @@ class NeuroVisionController:
     net_a_: ShortcutNet | None = field(default=None, init=False)
     net_b_: ShortcutNet | None = field(default=None, init=False)
     fallback_: np.ndarray | None = field(default=None, init=False)
+    initial_curves_: dict[str, np.ndarray] = field(default_factory=dict, init=False)
 
     def __post_init__(self) -> None:
         if self.output not in ("joints", "tool"):
@@ -209,6 +210,7 @@ class NeuroVisionController:
         self.fallback_ = np.mean(np.asarray(Qa, dtype=float), axis=0)
         self.net_a_ = self._new(self.layers_a, 0).fit(Xa, self.to_outputs(Qa))
         self.net_b_ = self._new(self.layers_b, 1).fit(Xb, self.to_outputs(Qb))
+        self.initial_curves_ = self.loss_curves()
         return self
 
     def retrain(
@@ -227,9 +229,10 @@ class NeuroVisionController:
         return self.net_a_, self.net_b_
 
     def loss_curves(self) -> dict[str, np.ndarray]:
-        """Training loss curves of the last fit of each net (scaled MSE per iteration)."""
+        """Training loss curves of each net so far, retrainings included (scaled MSE per
+        iteration); ``initial_curves_`` keeps those of the first training."""
         a, b = self._check()
-        return {"net A": np.asarray(a.net.loss_curve_), "net B": np.asarray(b.net.loss_curve_)}
+        return {"net A": np.array(a.net.loss_curve_), "net B": np.array(b.net.loss_curve_)}
 
     def grasp(self, X: np.ndarray) -> np.ndarray:
         """Joints (n, 4), degrees, that grasp A for net-A features X (n, 3)."""

@@ -29,14 +29,19 @@ def _fig_png(fig) -> bytes:  # fig: matplotlib.figure.Figure
 
 
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:
-    """Trailing moving average of ``x`` over ``window`` samples (shorter at the start)."""
+    """Trailing moving average of ``x`` over ``window`` samples (shorter at the start);
+    NaN samples are left out (NaN where a whole window is NaN)."""
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return x
-    c = np.cumsum(np.insert(x, 0, 0.0))
+    ok = np.isfinite(x)
+    c = np.cumsum(np.insert(np.where(ok, x, 0.0), 0, 0.0))
+    k = np.cumsum(np.insert(ok.astype(float), 0, 0.0))
     n = np.arange(1, x.size + 1)
     lo = np.maximum(n - window, 0)
-    return (c[n] - c[lo]) / (n - lo)
+    count = k[n] - k[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, (c[n] - c[lo]) / np.maximum(count, 1), np.nan)
 
 
 def learning_curve_png(

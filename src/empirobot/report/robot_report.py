@@ -197,7 +197,7 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             [Table(["pose", "A desired", "A final", "B desired", "B final", "max err"], lrows)],
             [
                 Figure(
-                    loss_curves_png(exp.robot.nets.loss_curves()),
+                    loss_curves_png(exp.robot.nets.initial_curves_),
                     "training loss of the two nets (Fig. 7): delta rule, then LM",
                 )
             ],
@@ -260,4 +260,101 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             figures=[Figure(templates_png(tmpl), "learned templates")],
         )
     )
+    return secs
+
+
+def reliability_png(reliabilities: np.ndarray, sources: list[str]) -> bytes:
+    """Histogram of the memory's reliabilities by source of the output."""
+    from matplotlib.figure import Figure as MplFigure
+
+    from empirobot.report.figures import _fig_png
+
+    fig = MplFigure(figsize=(5.5, 3.4))
+    ax = fig.add_subplot(1, 1, 1)
+    r = np.asarray(reliabilities, dtype=float)
+    src = np.asarray(sources)
+    bins = np.linspace(0, 1, 21)
+    for name in sorted(set(sources)):
+        ax.hist(r[src == name], bins=bins, alpha=0.6, label=name)
+    ax.set_xlabel("reliability")
+    ax.set_ylabel("outputs in memory")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _fig_png(fig)
+
+
+def data_sections(store: Any, identifier: Any | None) -> list[Section]:
+    """The report of a robot's data folder: what it was taught, its episodes, its memory
+    of reliabilities and its ART-1 templates (everything from the store and models)."""
+    eps = store.episodes()
+    n_taught = store.count("taught")
+    success = np.array([float(e["success"]) for e in eps])
+    corrected = np.array(
+        [float("corrected" in (e["grasp_source"] or "", e["place_source"] or "")) for e in eps]
+    )
+    last = success[-100:]
+    rows = [
+        ["taught examples (A and B)", n_taught],
+        ["episodes", len(eps)],
+        ["assembly success, all", fmt(float(success.mean()) if len(eps) else None, 3)],
+        ["assembly success, last 100", fmt(float(last.mean()) if len(eps) else None, 3)],
+        [
+            "episodes that needed a correction",
+            fmt(float(corrected.mean()) if len(eps) else None, 3),
+        ],
+        ["outputs in memory", store.count("outputs")],
+    ]
+    notes: dict[str, int] = {}
+    for e in eps:
+        if e["note"]:
+            key = e["note"].split(":")[0]
+            notes[key] = notes.get(key, 0) + 1
+    secs = [
+        Section(
+            "The robot's experience",
+            [f"From {store.path}."],
+            [
+                Table(["", "value"], rows),
+                Table(["failure", "episodes"], sorted(notes.items()), caption="failures"),
+            ],
+        )
+    ]
+    if len(eps):
+        tool = np.full(len(eps), np.nan)  # the truth is not in a data folder
+        secs.append(
+            Section(
+                "Learning curve",
+                [
+                    "Assembly success and the share of episodes that needed a correction, moving"
+                    " averages over 25 episodes (no tool error: a data folder holds no truth)."
+                ],
+                figures=[Figure(learning_curve_png(success, tool, corrected), "learning curve")],
+            )
+        )
+    from empirobot.control.empirical import ReliabilityMemory
+
+    memory = ReliabilityMemory(scales={"A": np.ones(3), "B": np.ones(2)})
+    if store.count("outputs"):
+        store.load_memory(memory)
+        secs.append(
+            Section(
+                "Memory of reliabilities",
+                ["Each output the robot carried out, with the reliability rules 2-4 gave it."],
+                figures=[
+                    Figure(
+                        reliability_png(np.array(memory.r), memory.sources),
+                        "reliabilities by source",
+                    )
+                ],
+            )
+        )
+    if identifier is not None and identifier.nets:
+        tmpl = {name: net.templates_ for name, net in identifier.nets.items()}
+        secs.append(
+            Section(
+                "ART-1 templates (Fig. 4)",
+                figures=[Figure(templates_png(tmpl), "learned templates")],
+            )
+        )
     return secs

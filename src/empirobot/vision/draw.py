@@ -49,7 +49,7 @@ def draw_blobs(binary_or_image: np.ndarray, percept: Percept) -> np.ndarray:
             offset=(x, y),
         )
         cv2.drawContours(canvas, contours, -1, OUTLINE_BGR, 2, cv2.LINE_8)
-        if b.theta_defined:
+        if b.theta_defined and b.elongation >= 0.05:  # a square's axis is noise
             t = math.radians(b.theta_deg)
             spread = 0.5 * (b.ix + b.iy) + math.hypot(0.5 * (b.iy - b.ix), b.ixy)
             half = 2.0 * math.sqrt(spread)
