@@ -76,6 +76,9 @@ class ReliabilityMemory:
     sources: list[str] = field(default_factory=list, init=False)
     n_ok: list[int] = field(default_factory=list, init=False)
     n_fail: list[int] = field(default_factory=list, init=False)
+    _index: dict[str, tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict, init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         for name, value in (("up", self.up), ("down", self.down)):
@@ -108,10 +111,13 @@ class ReliabilityMemory:
     def neighbours(self, part: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Entry indices within the neighbourhood of (part, x) and their scaled distances."""
         x = self._features(part, x)
-        idx = np.array([i for i, p in enumerate(self.parts) if p == part], dtype=int)
+        if part not in self._index:  # entries of each part as arrays, rebuilt after a change
+            idx = np.array([i for i, p in enumerate(self.parts) if p == part], dtype=int)
+            xs = np.stack([self.x[i] for i in idx]) if idx.size else np.zeros((0, x.size))
+            self._index[part] = (idx, xs)
+        idx, xs = self._index[part]
         if idx.size == 0:
             return idx, np.zeros(0)
-        xs = np.stack([self.x[i] for i in idx])
         d = np.sqrt((((xs - x) / self.scales[part]) ** 2).sum(axis=1))
         keep = d <= 1.0
         return idx[keep], d[keep]
@@ -164,6 +170,7 @@ class ReliabilityMemory:
         q = np.asarray(q, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise ValueError(f"an output is 4 finite joint angles in degrees, got {q!r}")
+        self._index.pop(part, None)
         self.parts.append(part)
         self.x.append(self._features(part, x).copy())
         self.q.append(q.copy())

@@ -94,15 +94,20 @@ def canonical_pattern(
     if strength[i] < min_symmetry:
         return P.copy()
     phi = np.angle(moments[i]) / orders[i]
-    h, w = P.shape
-    jj, ii = np.meshgrid(np.arange(w) - cx, np.arange(h) - cy)
-    src = (jj + 1j * ii) * np.exp(1j * phi)  # output pixel z' samples the input at z' e^(i phi)
-    sx = np.rint(src.real + cx).astype(np.int64)
-    sy = np.rint(src.imag + cy).astype(np.int64)
-    inside = (sx >= 0) & (sx < w) & (sy >= 0) & (sy < h)
-    out = np.zeros_like(P)
-    out[inside] = P[sy[inside], sx[inside]]
-    return out
+    # output pixel z' samples the input at z' e^(i phi) about the centroid (nearest pixel)
+    import cv2
+
+    c, s_ = np.cos(phi), np.sin(phi)
+    M = np.array([[c, -s_, cx - c * cx + s_ * cy], [s_, c, cy - s_ * cx - c * cy]])
+    out = cv2.warpAffine(
+        P.view(np.uint8),
+        M,
+        (P.shape[1], P.shape[0]),
+        flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )
+    return out.astype(bool)
 
 
 def _as_patterns(patterns: Any, n_features: int | None = None) -> np.ndarray:
