@@ -49,8 +49,8 @@ def _stats_table(summary: dict[str, Any]):  # -> rich Table
 
     t = comparison_table(summary)
     table = Table(title=t.caption)
-    for h in t.header:
-        table.add_column(h, justify="right")
+    for k, h in enumerate(t.header):
+        table.add_column(h, justify="left" if k == 0 else "right", no_wrap=k == 0)
     for row in t.rows:
         table.add_row(*[str(c) for c in row])
     return table
@@ -86,6 +86,12 @@ def _print_results(exp: Any, summary: dict[str, Any]) -> None:
         f" deg: max joint error {ms['max_err_deg']:.3f} deg, mean {ms['mean_err_deg']:.3f}"
         f" deg, mean tool error {ms['mean_tool_err_mm']:.3f} mm (paper: up to 5 deg)"
     )
+    pm = r.get("paper_nets_moved")
+    if pm:
+        con.print(
+            f"  the paper's form of the nets on the same moved poses: max joint error"
+            f" {pm['max_err_deg']:.3f} deg, mean tool error {pm['mean_tool_err_mm']:.3f} mm"
+        )
     con.print(_stats_table(summary))
     tt = Table(title="Targets")
     for h in ("what", "target", "empirobot", "paper", "met"):
@@ -220,8 +226,11 @@ def learn(
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated cell."),
 ) -> None:
-    """The learning loop on the simulated cell, continuing from the data folder (a new
-    folder is first taught 19 poses)."""
+    """The learning loop on the simulated cell, continuing from the data folder.
+
+    A new folder is first taught 19 poses. Progress shows the success rate and the grasp
+    error the camera saw before any correction.
+    """
     from empirobot.learning.experiment import Experiment, ExperimentSettings, scene_seed
 
     robot, cell, store = _open_robot(data, seed)
@@ -266,8 +275,10 @@ def report(
         Path | None, typer.Option("--out", help="HTML file (default DATA/report.html).")
     ] = None,
 ) -> None:
-    """Write the HTML report of a robot's data folder: its experience, learning curve,
-    memory of reliabilities and ART-1 templates."""
+    """Write the HTML report of a robot's data folder.
+
+    Its experience, learning curve, memory of reliabilities and ART-1 templates.
+    """
     from empirobot.errors import EmpirobotError
     from empirobot.nets.part_identifier import PartIdentifier
     from empirobot.report.html import write_report

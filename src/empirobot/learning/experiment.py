@@ -24,6 +24,7 @@ import numpy as np
 
 from empirobot.config import CellConfig
 from empirobot.control.geometric import GeometricController
+from empirobot.control.neurovision import NeuroVisionController, features_a, features_b
 from empirobot.errors import EmpirobotError
 from empirobot.learning.robot import LearningRobot, RobotSettings
 from empirobot.learning.scene import Scene
@@ -50,6 +51,7 @@ class ExperimentSettings:
     n_unknown: int = 50
     moved_mm: float = 3.0
     moved_deg: float = 3.0
+    compare_paper_nets: bool = True
     robot: RobotSettings = field(default_factory=RobotSettings)
 
 
@@ -96,6 +98,7 @@ class Experiment:
     results: dict[str, Any] = field(default_factory=dict, init=False)
     taught_poses: list[dict[str, PartPose]] = field(default_factory=list, init=False)
     taught_seeds: list[int] = field(default_factory=list, init=False)
+    paper_nets: NeuroVisionController | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
         self.cell = SimCell(self.config, seed=self.settings.seed)
@@ -150,11 +153,20 @@ class Experiment:
         return rows
 
     def train(self) -> None:
-        """Step 2: ART-1, the image targets, the task surfaces and both backprop nets."""
+        """Step 2: ART-1, the image targets, the task surfaces and both backprop nets; and,
+        for comparison, the paper's form of the nets (joint outputs, no shortcut) on the
+        same examples."""
         t0 = time.perf_counter()
-        self._tick("train", 0, 1)
+        self._tick("train", 0, 2)
         self.robot.train()
-        self._tick("train", 1, 1)
+        self._tick("train", 1, 2)
+        if self.settings.compare_paper_nets:
+            t = self.robot.taught_
+            self.paper_nets = NeuroVisionController(geometry=self.config.arm, paper=True)
+            self.paper_nets.fit(
+                np.array(t["xa"]), np.array(t["qa"]), np.array(t["xb"]), np.array(t["qb"])
+            )
+        self._tick("train", 2, 2)
         self.results["train_seconds"] = time.perf_counter() - t0
 
     def score_scene(self, controller: Controller, scene: Scene) -> SceneScore:
@@ -189,6 +201,15 @@ class Experiment:
             except EmpirobotError:
                 pass
         return SceneScore(np.stack([err_a, err_b]), np.array([tool_a, tool_b]), grasped, assembled)
+
+    def _paper(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        """The paper's nets alone: features straight to joints, no memory, no surface."""
+        if self.paper_nets is None:
+            raise EmpirobotError("the paper's nets are not trained (compare_paper_nets off)")
+        return (
+            self.paper_nets.grasp(features_a(scene.a.blob))[0],
+            self.paper_nets.place(features_b(scene.b.blob))[0],
+        )
 
     def _learned(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         ca, cb = self.robot.choose(scene)
@@ -231,7 +252,7 @@ class Experiment:
         direction and A turned by up to ``moved_deg``); desired = the exact joints."""
         rng = np.random.default_rng(scene_seed(self.settings.seed, TAUGHT, 10_000))
         s = self.settings
-        scores, rows = [], []
+        scores, rows, paper_scores = [], [], []
         for sd, poses in zip(self.taught_seeds, self.taught_poses, strict=True):
             moved = {}
             for name, p in poses.items():
@@ -251,8 +272,13 @@ class Experiment:
             sc = self.score_scene(self._learned, scene)
             scores.append(sc)
             rows.append({"grasp_desired": exact_a, "err": sc.joint_err_deg})
+            if self.paper_nets is not None:
+                self.cell.reset(sd, poses=moved)
+                paper_scores.append(self.score_scene(self._paper, scene))
         self.results["moved"] = rows
         self.results["moved_summary"] = summarize(scores)
+        if paper_scores:
+            self.results["paper_nets_moved"] = summarize(paper_scores)
         self.results["moved_max_err_deg"] = summarize(scores).get("max_err_deg", float("nan"))
         return self.results
 
@@ -329,8 +355,10 @@ class Experiment:
         true = GeometricController(
             truth.camera, cfg.arm, truth.servo_offsets_deg, cfg.parts, servos=servos
         )
+        paper = {"paper_nets": self._paper} if self.paper_nets is not None else {}
         return {
             "learned": self._learned,
+            **paper,
             "geometric_nominal": lambda sc: (
                 nominal.grasp_joints(sc.a.blob),
                 nominal.place_joints(sc.b.blob),
@@ -361,7 +389,14 @@ class Experiment:
     def summary(self) -> dict[str, Any]:
         """The numbers of summary.json."""
         r = self.results
-        keys = ("unseen_before", "unseen_after", "geometric_nominal", "geometric_true")
+        keys = (
+            "unseen_before",
+            "unseen_after",
+            "geometric_nominal",
+            "geometric_true",
+            "paper_nets",
+            "paper_nets_moved",
+        )
         out: dict[str, Any] = {k: r.get(k) for k in keys}
         out.update(
             learned_max_err_deg=r.get("learned_max_err_deg"),

@@ -72,21 +72,22 @@ def joints(q: np.ndarray, digits: int = 2) -> str:
 
 
 STAT_ROWS = (
-    ("max joint err, deg", "max_err_deg", 2),
-    ("mean joint err, deg", "mean_err_deg", 3),
-    ("mean tool err, mm", "mean_tool_err_mm", 3),
-    ("max tool err, mm", "max_tool_err_mm", 2),
-    ("grasp success", "grasp_success", 3),
-    ("assembly success", "assembly_success", 3),
+    ("max joint, deg", "max_err_deg", 2),
+    ("mean joint, deg", "mean_err_deg", 3),
+    ("mean tool, mm", "mean_tool_err_mm", 3),
+    ("max tool, mm", "max_tool_err_mm", 2),
+    ("grasped", "grasp_success", 3),
+    ("assembled", "assembly_success", 3),
 )
 
 
 def comparison_table(summary: dict[str, Any]) -> Table:
     """The unseen-scene statistics of every controller side by side."""
     cols = [
-        ("taught 19", "unseen_before"),
-        ("after auto", "unseen_after"),
-        ("geom. nominal", "geometric_nominal"),
+        ("paper nets", "paper_nets"),
+        ("taught", "unseen_before"),
+        ("+ autonomous", "unseen_after"),
+        ("geom. nom.", "geometric_nominal"),
         ("geom. true", "geometric_true"),
     ]
     rows = []
