@@ -48,3 +48,15 @@ def test_checksum_detects_changed_array(tmp_path: Path) -> None:
     np.savez(path, **data)
     with pytest.raises(ModelFileError, match="checksum"):
         load_model(path, "toy", 1)
+
+
+def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from empirobot.modelfile import atomic_write_text
+
+    path = atomic_write_text(tmp_path / "r.html", "<p>hi</p>")
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
