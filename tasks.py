@@ -23,7 +23,7 @@ EXTRAS = {"demo": "", "test": "[dev]", "bench": "[dev,bench]"}
 
 def ensure_venv(extras: str) -> None:
     """Create .venv and install the package with `extras` unless already up to date."""
-    if sys.version_info < (3, 11):
+    if sys.version_info < (3, 11):  # noqa: UP036 - this file is what an old Python runs
         sys.exit(f"empirobot needs Python 3.11 or newer; this is {sys.version.split()[0]}")
     if not PY.exists():
         print(f"creating {VENV}", flush=True)
@@ -34,7 +34,8 @@ def ensure_venv(extras: str) -> None:
         return
     print(f"installing empirobot{extras} into {VENV}", flush=True)
     quiet = ["-q", "--disable-pip-version-check"]
-    subprocess.run([str(PY), "-m", "pip", "install", *quiet, "-e", f".{extras}"], cwd=ROOT, check=True)
+    cmd = [str(PY), "-m", "pip", "install", *quiet, "-e", f".{extras}"]
+    subprocess.run(cmd, cwd=ROOT, check=True)
     stamp.touch()
 
 
