@@ -67,7 +67,8 @@ class SceneScore:
 
 def summarize(scores: list[SceneScore]) -> dict[str, float]:
     """Max and mean joint error (deg), mean and max tool error (mm), grasp and assembly
-    success rates over scenes."""
+    success rates over scenes; ``no_joints`` counts scenes where the controller gave no
+    joints (parts not identified, or no solution): failures, left out of the errors."""
     if not scores:
         return {}
     je = np.stack([s.joint_err_deg for s in scores])
@@ -80,6 +81,7 @@ def summarize(scores: list[SceneScore]) -> dict[str, float]:
         "grasp_success": float(np.mean([s.grasped for s in scores])),
         "assembly_success": float(np.mean([s.assembled for s in scores])),
         "scenes": len(scores),
+        "no_joints": int(sum(bool(np.all(np.isnan(s.tool_err_mm))) for s in scores)),
     }
 
 
@@ -174,9 +176,11 @@ class Experiment:
         and tool errors against the exact joints, then the grasp and place carried out
         with those joints (no camera feedback) and judged by the physics-lite rules."""
         cell, truth = self.cell, self.cell.truth
-        qa, qb = controller(scene)
-        exact_a = truth.grasp_target_joints()
-        err_a = np.abs(qa - exact_a)
+        try:
+            qa, qb = controller(scene)
+        except EmpirobotError:  # the controller found no joints (e.g. out of reach)
+            return _failed()
+        err_a = self._joint_error(qa, truth.grasp_target_joints)
         tool_a = truth.tool_error_mm(qa, "grasp")
         arm, robot = cell.arm, self.robot
         grasped = assembled = False
@@ -189,8 +193,7 @@ class Experiment:
             arm.move(robot.above(qa))
         except EmpirobotError:
             pass
-        exact_b = truth.place_target_joints()
-        err_b = np.abs(qb - exact_b)
+        err_b = self._joint_error(qb, truth.place_target_joints)
         tool_b = truth.tool_error_mm(qb, "place")
         if grasped:
             try:
@@ -201,6 +204,15 @@ class Experiment:
             except EmpirobotError:
                 pass
         return SceneScore(np.stack([err_a, err_b]), np.array([tool_a, tool_b]), grasped, assembled)
+
+    @staticmethod
+    def _joint_error(q: np.ndarray, exact: Callable[[], np.ndarray]) -> np.ndarray:
+        """|q - exact()| per joint; NaN where no exact joints exist (for example a place
+        target out of reach because A is held off-centre: its tool error still counts)."""
+        try:
+            return np.abs(q - exact())
+        except EmpirobotError:
+            return np.full(4, np.nan)
 
     def _paper(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """The paper's nets alone: features straight to joints, no memory, no surface."""

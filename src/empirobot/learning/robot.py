@@ -200,10 +200,17 @@ class LearningRobot:
     # ------------------------------------------------------------------ moving
     def above(self, q: np.ndarray, mm: float | None = None) -> np.ndarray:
         """The via point ``mm`` above the tool position of ``q`` (nominal geometry), same
-        approach pitch."""
+        approach pitch; lower (half, a quarter) where the arm cannot reach that high with
+        that pitch, and ``q`` itself where it cannot rise at all."""
         lift = self.settings.approach_mm if mm is None else mm
-        p = kin.tool_position(q, self.geometry) + np.array([0.0, 0.0, lift])
-        return kin.ik(p, kin.tool_pitch_deg(q), self.geometry)
+        p = kin.tool_position(q, self.geometry)
+        pitch = kin.tool_pitch_deg(q)
+        for h in (lift, lift / 2, lift / 4):
+            try:
+                return kin.ik(p + np.array([0.0, 0.0, h]), pitch, self.geometry)
+            except EmpirobotError:
+                continue
+        return np.asarray(q, dtype=float)
 
     def shifted(self, q: np.ndarray, shift_mm: np.ndarray) -> np.ndarray:
         """``q`` with the tool moved sideways by ``shift_mm`` (dx, dy) in the arm's nominal
