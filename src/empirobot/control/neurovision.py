@@ -64,21 +64,29 @@ class ShortcutNet:
     """A backprop net plus direct input-to-output connections: y = [X, 1] W + net(X).
 
     W is fitted by least squares on the examples (``shortcut`` False: W = 0), the net on
-    what W leaves. Inputs and outputs in the caller's units.
+    what W leaves. Inputs and outputs in the caller's units. With the shortcut, the net's
+    part of the output is kept within ``bound`` times the largest residual it was trained
+    on (per output): between examples it only bends the line, and far outside them, where
+    a small net fitted to a few noisy examples can swing wildly, it cannot throw the
+    output off.
     """
 
     net: BPNet
     shortcut: bool = True
     lm_iterations: int = 300
     alpha: float = 1e-6
+    bound: float = 3.0
     W_: np.ndarray | None = None
+    limit_: np.ndarray | None = None
 
     def _residual(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
         if self.shortcut:
             self.W_ = np.linalg.lstsq(_affine(X), Y, rcond=None)[0]
         else:
             self.W_ = np.zeros((X.shape[1] + 1, Y.shape[1]))
-        return Y - _affine(X) @ self.W_
+        R = Y - _affine(X) @ self.W_
+        self.limit_ = self.bound * np.abs(R).max(axis=0) + 1e-9 if self.shortcut else None
+        return R
 
     def fit(self, X: np.ndarray, Y: np.ndarray) -> ShortcutNet:
         """Fit W, then the delta rule for ``net.epochs``, then LM (``lm_iterations``)."""
@@ -110,26 +118,30 @@ class ShortcutNet:
         if self.W_ is None:
             raise EmpirobotError("the network is not trained: teach the robot first")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        return _affine(X) @ self.W_ + self.net.predict(X)
+        R = self.net.predict(X)
+        if self.limit_ is not None:
+            R = np.clip(R, -self.limit_, self.limit_)
+        return _affine(X) @ self.W_ + R
 
     def save(self, path: Path) -> None:
         """The net as ``path`` and W as ``path`` with ``.shortcut.npz`` (atomic, each)."""
         if self.W_ is None:
             raise EmpirobotError("the network is not trained: nothing to save")
         self.net.save(path)
+        arrays = {"W": self.W_}
+        if self.limit_ is not None:
+            arrays["limit"] = self.limit_
         save_model(
-            path.with_suffix(".shortcut.npz"),
-            "shortcut",
-            1,
-            {"shortcut": self.shortcut},
-            {"W": self.W_},
+            path.with_suffix(".shortcut.npz"), "shortcut", 1, {"shortcut": self.shortcut}, arrays
         )
 
     @classmethod
     def load(cls, path: Path) -> ShortcutNet:
         """Read what `save` wrote."""
         params, arrays = load_model(path.with_suffix(".shortcut.npz"), "shortcut", 1)
-        return cls(BPNet.load(path), bool(params["shortcut"]), W_=arrays["W"])
+        return cls(
+            BPNet.load(path), bool(params["shortcut"]), W_=arrays["W"], limit_=arrays.get("limit")
+        )
 
 
 @dataclass
