@@ -71,7 +71,7 @@ def main() -> None:
         f"learned robot: {med:.3f} ms median, target <= {TARGET_MS} ms:"
         f" {'met' if med <= TARGET_MS else 'NOT met'};"
         f" {FRAME_PERIOD_MS / med:.0f}x inside a 30 fps frame;"
-        f" {np.median(results['geometric baseline']) / med:.2f}x the geometric baseline's time"
+        f" the geometric baseline takes {np.median(results['geometric baseline']) / med:.2f}x as long"
     )
 
 

@@ -85,11 +85,24 @@ def canonical_pattern(
         return P.copy()
     cx, cy = xs.mean(), ys.mean()
     z = (xs - cx) + 1j * (ys - cy)
-    r = np.abs(z)
-    if abs(np.sum(z**2)) > max_anisotropy * np.sum(r**2):
+    z2 = z * z
+    r2 = np.abs(z2)  # |z|^2
+    if abs(z2.sum()) > max_anisotropy * r2.sum():
         return P.copy()
-    moments = [np.sum(z**n) for n in orders]
-    strength = [abs(m) / np.sum(r**n) for m, n in zip(moments, orders, strict=True)]
+    powers: dict[int, np.ndarray] = {1: z, 2: z2}
+
+    def zpow(n: int) -> np.ndarray:  # z**n by products (complex ** is slow)
+        if n not in powers:
+            half = zpow(n // 2)
+            powers[n] = half * half if n % 2 == 0 else half * half * z
+        return powers[n]
+
+    r = np.sqrt(r2)
+    moments = [zpow(n).sum() for n in orders]
+    strength = [
+        abs(m) / (r2 ** (n // 2) * (r if n % 2 else 1.0)).sum()
+        for m, n in zip(moments, orders, strict=True)
+    ]
     i = int(np.argmax(strength))
     if strength[i] < min_symmetry:
         return P.copy()
