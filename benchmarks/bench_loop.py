@@ -66,12 +66,13 @@ def main() -> None:
     for name, t in results.items():
         print(f"{name:24s}{np.median(t):11.3f}{np.percentile(t, 95):9.3f}")
     med = float(np.median(results["learned robot"]))
+    geo_med = float(np.median(results["geometric baseline"]))
     print(f"30 fps frame period      {FRAME_PERIOD_MS:11.3f}")
     print(
         f"learned robot: {med:.3f} ms median, target <= {TARGET_MS} ms:"
         f" {'met' if med <= TARGET_MS else 'NOT met'};"
         f" {FRAME_PERIOD_MS / med:.0f}x inside a 30 fps frame;"
-        f" the geometric baseline takes {np.median(results['geometric baseline']) / med:.2f}x as long"
+        f" the geometric baseline takes {geo_med / med:.2f}x as long"
     )
 
 
