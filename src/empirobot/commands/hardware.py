@@ -29,6 +29,13 @@ CellOpt = Annotated[
     Path | None, typer.Option("--cell", help="cell.toml (default: the built-in cell)")
 ]
 BaudOpt = Annotated[int, typer.Option("--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")]
+ArmOpt = Annotated[str, typer.Option("--arm", help="sim or ssc32")]
+CameraOpt = Annotated[
+    str,
+    typer.Option(
+        "--camera", help="sim, a device index (0), or a folder of images / a video (looped)"
+    ),
+]
 
 TEACH_KEYS = (
     "1-4 joint  +/- step  f/c fine/coarse  g gripper\n"
@@ -413,14 +420,9 @@ def teach_keys(state: TeachState, key: str, arm: Any, camera: Any, config: Any, 
 
 
 def teach_cmd(
-    arm_kind: Annotated[str, typer.Option("--arm", help="sim or ssc32")] = "sim",
+    arm_kind: ArmOpt = "sim",
     port: PortOpt = None,
-    camera_spec: Annotated[
-        str,
-        typer.Option(
-            "--camera", help="sim, a device index (0), or a folder of images / a video (looped)"
-        ),
-    ] = "sim",
+    camera_spec: CameraOpt = "sim",
     cell: CellOpt = None,
     out: Annotated[
         Path, typer.Option("--out", help="CSV of the taught poses (appended to)")
@@ -870,14 +872,9 @@ def _episode_line(i: int, r: Any) -> str:
 
 
 def run_cmd(
-    arm_kind: Annotated[str, typer.Option("--arm", help="sim or ssc32")] = "sim",
+    arm_kind: ArmOpt = "sim",
     port: PortOpt = None,
-    camera_spec: Annotated[
-        str,
-        typer.Option(
-            "--camera", help="sim, a device index (0), or a folder of images / a video (looped)"
-        ),
-    ] = "sim",
+    camera_spec: CameraOpt = "sim",
     episodes: Annotated[int, typer.Option("--episodes", help="episodes to run")] = 10,
     teacher: Annotated[
         bool,
