@@ -79,3 +79,41 @@ def test_settings_are_validated() -> None:
         NeuroVisionController(output="pixels")
     s = ExperimentSettings()
     assert replace(s, n_taught=5).n_taught == 5
+
+
+class FailingServoTeacher:
+    """Wraps the cell's teacher and counts how often it is asked."""
+
+    def __init__(self, teacher) -> None:
+        self.teacher = teacher
+        self.asked = 0
+
+    def grasp_joints(self, part):
+        self.asked += 1
+        return self.teacher.grasp_joints(part)
+
+    def place_joints(self, part):
+        self.asked += 1
+        return self.teacher.place_joints(part)
+
+
+def test_teacher_mode_stores_what_the_teacher_showed(trained: Experiment) -> None:
+    exp = trained
+    robot = exp.robot
+    saved, saved_settings = robot.servo.max_moves, robot.settings
+    robot.servo.max_moves = 1  # the robot cannot correct itself: the teacher must
+    robot.settings = replace(saved_settings, accept_mm=0.01, servo_tol_mm=0.01)
+    teacher = FailingServoTeacher(exp.cell.teacher)
+    try:
+        n_before = len(robot.memory)
+        results = []
+        for i in range(6):
+            exp.cell.reset(2000 + i)
+            results.append(robot.episode(teacher))
+    finally:
+        robot.servo.max_moves, robot.settings = saved, saved_settings
+    assert sum(r.success for r in results) >= 5
+    assert teacher.asked >= 6
+    new_sources = robot.memory.sources[n_before:]
+    assert new_sources.count("teacher") >= 6  # rule 4: what the teacher showed is stored
+    assert all(r.grasp.corrected for r in results if r.grasp is not None)

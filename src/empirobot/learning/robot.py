@@ -389,6 +389,9 @@ class LearningRobot:
         try:
             self._move(self.above(ca.q_deg))
             qa, ea0, ea1, na = self._reach(ca.q_deg, target_a)
+            source_a = "servo"
+            if teacher is not None and not ea1 <= 2 * self.servo.tol_px:  # servo failed
+                qa, source_a = self._shown(teacher.grasp_joints("A")), "teacher"
             self.arm.grip(True)
             self._move(self.above(qa))
             self._move(self.above(cb.q_deg))
@@ -399,11 +402,10 @@ class LearningRobot:
         grasp_ok = left_its_place(scene.a.blob, self.perceive(self.capture()))
         if not grasp_ok and teacher is not None:
             qa, grasp_ok = self._teacher_grasp(teacher, cb.q_deg)
-            ea1, corrected_by = float("nan"), "teacher"
-        else:
-            corrected_by = "servo"
-        grasp = PhaseOutcome(ca, qa, ea0, ea1, na, ea0 > accept_px, grasp_ok)
-        changed += self._apply_rules("A", xa, grasp, corrected_by)
+            source_a = "teacher"
+        corrected_a = ea0 > accept_px or source_a == "teacher"
+        grasp = PhaseOutcome(ca, qa, ea0, ea1, na, corrected_a, grasp_ok)
+        changed += self._apply_rules("A", xa, grasp, source_a)
         if not grasp_ok:
             self._safe_home()
             return self._record(scene, grasp, None, False, "A was not grasped", changed)
@@ -411,6 +413,9 @@ class LearningRobot:
         target_b = self.targets.place_px(*xb)
         try:
             qb, eb0, eb1, nb = self._reach(cb.q_deg, target_b)
+            source_b = "servo"
+            if teacher is not None and not eb1 <= 2 * self.servo.tol_px:
+                qb, source_b = self._shown(teacher.place_joints("B")), "teacher"
             self.arm.grip(False)
             self._move(self.above(qb))
         except EmpirobotError as exc:
@@ -423,11 +428,18 @@ class LearningRobot:
             after.percept, scene.b.blob, scene.a.blob.area, self._grasp_point, target_b
         )
         place_ok = ok and dist <= self.config.tolerances.assembly_mm * self.px_per_mm()
-        place = PhaseOutcome(cb, qb, eb0, eb1, nb, eb0 > accept_px, place_ok)
-        changed += self._apply_rules("B", xb, place, "servo")
+        corrected_b = eb0 > accept_px or source_b == "teacher"
+        place = PhaseOutcome(cb, qb, eb0, eb1, nb, corrected_b, place_ok)
+        changed += self._apply_rules("B", xb, place, source_b)
         return self._record(
             scene, grasp, place, place_ok, "" if place_ok else "A is not on B", changed
         )
+
+    def _shown(self, q: np.ndarray) -> np.ndarray:
+        """Go to the joints the teacher showed; returns them."""
+        q = np.asarray(q, dtype=float)
+        self._move(q)
+        return q
 
     def _teacher_grasp(self, teacher: Teacher, q_place: np.ndarray) -> tuple[np.ndarray, bool]:
         self._safe_home()
