@@ -116,6 +116,16 @@ def _json_ready(obj: Any) -> Any:
     return obj
 
 
+def _folder(path: Path, what: str) -> Path:
+    """``path`` as a folder, created when missing; a clear error when it is a file."""
+    from empirobot.errors import EmpirobotError
+
+    if path.exists() and not path.is_dir():
+        raise EmpirobotError(f"{path}: is a file, not a folder; give {what} a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def _write_figures(folder: Path, sections: list[Any]) -> None:
     """Each figure of the report also as a PNG file, named after its caption."""
     import re
@@ -161,7 +171,7 @@ def demo(
     from empirobot.vision.draw import draw_blobs
 
     t0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
+    _folder(out, "--out")
     settings = ExperimentSettings(seed=seed, n_unseen=unseen, n_autonomous=episodes)
     con = console()
     con.print(f"[bold]empirobot demo[/bold]: seed {seed}, results in {out}/")
@@ -186,30 +196,20 @@ def demo(
     )
 
 
-def _open_robot(
-    data: Path,
-    seed: int,
-    arm: str = "sim",
-    port: str | None = None,
-    camera: str = "sim",
-    cell_path: Path | None = None,
-):
-    """A robot over its data folder, its cell (None on real hardware) and store."""
+def _open_robot(data: Path, seed: int):
+    """The learning robot on a simulated cell over its data folder (models and memory
+    loaded when the folder has them); returns (robot, cell, store)."""
     from empirobot.config import CellConfig, load_cell_config
     from empirobot.learning.robot import LearningRobot
-    from empirobot.robot.factory import make_arm, make_camera
     from empirobot.sim.cell import SimCell
     from empirobot.store import ExperienceStore
 
-    if cell_path is None and (data / "cell.toml").exists():
-        cell_path = data / "cell.toml"
-    config = load_cell_config(cell_path) if cell_path is not None else CellConfig()
-    data.mkdir(parents=True, exist_ok=True)
+    _folder(data, "--data")
+    cell_toml = data / "cell.toml"
+    config = load_cell_config(cell_toml) if cell_toml.exists() else CellConfig()
     store = ExperienceStore(data / "experience.sqlite3")
-    cell = SimCell(config, seed=seed) if "sim" in (arm, camera) else None
-    the_arm = cell.arm if arm == "sim" else make_arm(arm, config, port=port)
-    the_cam = cell.camera if camera == "sim" else make_camera(camera)
-    robot = LearningRobot(the_arm, the_cam, config, store=store, data_dir=data)
+    cell = SimCell(config, seed=seed)
+    robot = LearningRobot(cell.arm, cell.camera, config, store=store, data_dir=data)
     if (data / "models" / "robot.npz").exists():
         robot.load(data)
     return robot, cell, store

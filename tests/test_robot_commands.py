@@ -1,0 +1,59 @@
+"""The demo, learn and report commands: bad input gives one line and a non-zero exit."""
+
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from empirobot.cli import app
+
+runner = CliRunner()
+
+
+def test_data_folder_that_is_a_file(tmp_path: Path) -> None:
+    f = tmp_path / "file.txt"
+    f.write_text("x")
+    for args in (["learn", "--data", str(f)], ["demo", "--out", str(f)]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 1
+        assert "is a file, not a folder" in result.output
+
+
+def test_report_of_an_empty_folder(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["report", "--data", str(tmp_path)])
+    assert result.exit_code == 1
+    assert "no experience.sqlite3" in result.output
+
+
+def test_report_of_a_damaged_model(tmp_path: Path) -> None:
+    import numpy as np
+
+    from empirobot.control.empirical import ReliabilityMemory
+    from empirobot.store import ExperienceStore
+
+    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
+        m = ReliabilityMemory(scales={"A": np.ones(3), "B": np.ones(2)})
+        i = m.add("A", np.zeros(3), np.zeros(4), "servo")
+        st.record_episode({"mode": "episode", "success": True}, m, [i])
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "parts.npz").write_bytes(b"garbage")
+    result = runner.invoke(app, ["report", "--data", str(tmp_path)])
+    assert result.exit_code == 1
+    assert "parts.npz" in result.output
+
+
+def test_report_writes_html(tmp_path: Path) -> None:
+    import numpy as np
+
+    from empirobot.control.empirical import ReliabilityMemory
+    from empirobot.store import ExperienceStore
+
+    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
+        m = ReliabilityMemory(scales={"A": np.ones(3), "B": np.ones(2)})
+        for k in range(5):
+            i = m.add("A", np.full(3, float(k)), np.zeros(4), "servo")
+            st.record_episode({"mode": "episode", "success": k % 2 == 0,
+                               "note": "" if k % 2 == 0 else "A is not on B"}, m, [i])  # fmt: skip
+    result = runner.invoke(app, ["report", "--data", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    html = (tmp_path / "report.html").read_text()
+    assert "Learning curve" in html and "A is not on B" in html and "<td>5</td>" in html
