@@ -75,7 +75,7 @@ def _print_results(exp: Any, summary: dict[str, Any]) -> None:
                     part,
                     joints(t[key]),
                     joints(lr[f"{key}_final"]),
-                    f"{lr['err'][k].max():.4f}",
+                    f"{lr['err'][k].max():.1e}",
                 )
         elif i == 3:
             t3.add_row("...", "", "", "", "")

@@ -184,7 +184,7 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             joints(lr["grasp_final"]),
             joints(t["place"]),
             joints(lr["place_final"]),
-            fmt(float(lr["err"].max()), 4),
+            f"{float(lr['err'].max()):.1e}",
         ]
         for i, (t, lr) in enumerate(zip(taught, learned, strict=False))
     ]
@@ -192,7 +192,7 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
         Section(
             "Table 3: learned poses, desired vs final",
             [
-                f"Max joint error {fmt(summary.get('learned_max_err_deg'), 4)} deg (the paper:"
+                f"Max joint error {summary.get('learned_max_err_deg') or 0:.1e} deg (the paper:"
                 " about 1 deg)."
             ],
             [Table(["pose", "A desired", "A final", "B desired", "B final", "max err"], lrows)],
