@@ -55,5 +55,5 @@ def test_report_writes_html(tmp_path: Path) -> None:
                                "note": "" if k % 2 == 0 else "A is not on B"}, m, [i])  # fmt: skip
     result = runner.invoke(app, ["report", "--data", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    html = (tmp_path / "report.html").read_text()
+    html = (tmp_path / "experience-report.html").read_text()
     assert "Learning curve" in html and "A is not on B" in html and "<td>5</td>" in html

@@ -272,7 +272,7 @@ def learn(
 def report(
     data: Annotated[Path, typer.Option("--data", help=DATA_HELP)] = DEFAULT_DATA,
     out: Annotated[
-        Path | None, typer.Option("--out", help="HTML file (default DATA/report.html).")
+        Path | None, typer.Option("--out", help="HTML file (default DATA/experience-report.html).")
     ] = None,
 ) -> None:
     """Write the HTML report of a robot's data folder.
@@ -292,7 +292,9 @@ def report(
     identifier = PartIdentifier.load(parts) if parts.is_file() else None
     with ExperienceStore(db) as store:
         sections = data_sections(store, identifier)
-    path = write_report(out or data / "report.html", f"empirobot report: {data}", sections)
+    path = write_report(
+        out or data / "experience-report.html", f"empirobot report: {data}", sections
+    )
     console().print(f"wrote {path}")
 
 
