@@ -57,3 +57,15 @@ def test_report_writes_html(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     html = (tmp_path / "experience-report.html").read_text()
     assert "Learning curve" in html and "A is not on B" in html and "<td>5</td>" in html
+
+
+def test_demo_never_replaces_a_robots_experience(tmp_path: Path) -> None:
+    from empirobot.store import ExperienceStore
+
+    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
+        st.add_taught("A", [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0])
+    result = runner.invoke(app, ["demo", "--out", str(tmp_path), "--unseen", "1"])
+    assert result.exit_code == 1
+    assert "not a demo's" in result.output
+    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
+        assert st.count("taught") == 1

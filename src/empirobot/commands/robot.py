@@ -139,12 +139,23 @@ def _write_figures(folder: Path, sections: list[Any]) -> None:
 
 
 def _fresh_store(out: Path):  # -> ExperienceStore
+    """A new experience database for a demo in ``out``. A database an earlier demo left
+    there is replaced; one that holds a robot's own experience is never touched."""
+    from empirobot.errors import EmpirobotError
     from empirobot.store import ExperienceStore
 
     db = out / "experience.sqlite3"
+    if db.exists():
+        with ExperienceStore(db) as old:
+            if old.get_meta("created_by") != "demo":
+                raise EmpirobotError(
+                    f"{db} holds a robot's experience, not a demo's: give the demo another --out"
+                )
     for suffix in ("", "-wal", "-shm"):
         Path(f"{db}{suffix}").unlink(missing_ok=True)
-    return ExperienceStore(db)
+    store = ExperienceStore(db)
+    store.set_meta("created_by", "demo")
+    return store
 
 
 @user_errors
