@@ -81,3 +81,28 @@ def test_untrained_and_too_few_examples() -> None:
         nv.grasp(np.zeros((1, 3)))
     with pytest.raises(EmpirobotError, match="at least 2"):
         nv.fit(np.zeros((1, 3)), np.zeros((1, 4)), np.zeros((1, 2)), np.zeros((1, 4)))
+
+
+def test_features_a_tell_the_ends_apart() -> None:
+    """A part turned by 180 degrees has the same theta (eq. 6) but another heading: net A's
+    third input must differ."""
+    import cv2
+
+    from empirobot.control.neurovision import features_a
+    from empirobot.vision.perceive import perceive
+
+    def hammer(flip: bool) -> np.ndarray:
+        img = np.full((240, 320, 3), 220, np.uint8)
+        handle = np.array([[100, 115], [200, 115], [200, 125], [100, 125]])
+        head = np.array([[200, 100], [220, 100], [220, 140], [200, 140]])
+        for poly in (handle, head):
+            p = poly.copy()
+            if flip:
+                p[:, 0] = 320 - p[:, 0]
+            cv2.fillPoly(img, [p.astype(np.int32)], (30, 30, 30))
+        return img
+
+    a, b = (perceive(hammer(f)).blobs[0] for f in (False, True))
+    assert abs(a.theta_deg - b.theta_deg) < 1.0
+    fa, fb = features_a(a), features_a(b)
+    assert abs(abs(fa[2] - fb[2]) - 180.0) < 1.0

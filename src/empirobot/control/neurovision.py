@@ -1,7 +1,8 @@
 """The neural controller of the paper (section 4.2): image features to joint angles with
 two backprop networks, no camera calibration.
 
-- net A maps part A's features (Kx, Ky in pixels, theta in degrees, eq. 2 and 6) to the pose
+- net A maps part A's features (Kx, Ky in pixels, its orientation in degrees, eq. 2 and 6,
+  as a heading that tells its ends apart; see `features_a`) to the pose
   that grasps A (the paper's 3 x 10 x 10 x 4 net);
 - net B maps part B's features (Kx, Ky) to the pose that puts A on B (2 x 10 x 10 x 4).
 
@@ -45,9 +46,23 @@ from empirobot.vision.perceive import Blob
 
 
 def features_a(blob: Blob) -> np.ndarray:
-    """Net A's inputs for a blob: (Kx, Ky, theta_deg); theta is 0 when undefined."""
-    theta = blob.theta_deg if np.isfinite(blob.theta_deg) else 0.0
-    return np.array([blob.kx, blob.ky, theta])
+    """Net A's inputs for a blob: (Kx, Ky, angle), pixels and degrees.
+
+    The angle is the paper's orientation, eq. (6), made to tell the part's two ends apart:
+    its heading (theta or theta + 180, from the third-order moment along the axis), so a
+    part turned by more than 90 degrees is not taken for one turned the other way. Where
+    the heading is undefined (a part symmetric about its minor axis) it is theta, and 0
+    where theta is undefined too. The heading jumps at +-180 degrees: parts should not lie
+    with their handle pointing along the image's -x axis (the simulated cell's default
+    range, +-75 degrees about +x, keeps well away from it).
+    """
+    if np.isfinite(blob.heading_deg):
+        angle = blob.heading_deg
+    elif np.isfinite(blob.theta_deg):
+        angle = blob.theta_deg
+    else:
+        angle = 0.0
+    return np.array([blob.kx, blob.ky, angle])
 
 
 def features_b(blob: Blob) -> np.ndarray:
