@@ -160,7 +160,8 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             "Tables 1-2: the taught poses",
             [
                 "Features in full-image pixels and degrees (the paper's were in its 80 x 80"
-                " subfield units); desired joints from the teacher, degrees."
+                " subfield units); A theta is eq. (6) as a heading, its two ends told apart by"
+                " the third moment; desired joints from the teacher, degrees."
             ],
             [
                 Table(
