@@ -117,3 +117,17 @@ def test_teacher_mode_stores_what_the_teacher_showed(trained: Experiment) -> Non
     new_sources = robot.memory.sources[n_before:]
     assert new_sources.count("teacher") >= 6  # rule 4: what the teacher showed is stored
     assert all(r.grasp.corrected for r in results if r.grasp is not None)
+
+
+def test_stored_reliability_is_the_one_after_the_update(tmp_path, trained: Experiment) -> None:
+    exp = trained
+    with ExperienceStore(tmp_path / "e.sqlite3") as store:
+        exp.robot.store = store
+        try:
+            exp.cell.reset(3000)
+            res = exp.robot.episode()
+        finally:
+            exp.robot.store = None
+        row = store.episodes()[-1]
+    assert res.grasp is not None and res.grasp.entry is not None
+    assert row["r_grasp"] == pytest.approx(exp.robot.memory.r[res.grasp.entry])

@@ -73,7 +73,8 @@ class RobotSettings:
 class PhaseOutcome:
     """One phase (grasp or place): the candidate rule 1 chose, the joints finally used,
     the marker's distance from its target before and after any correction (pixels), the
-    moves the servo made, and whether the phase's camera test passed."""
+    moves the servo made, whether the phase's camera test passed, and the memory entry of
+    the output used once rules 2-4 have updated it (None before)."""
 
     chosen: Candidate
     q_used: np.ndarray
@@ -82,6 +83,7 @@ class PhaseOutcome:
     servo_moves: int
     corrected: bool
     ok: bool
+    entry: int | None = None
 
 
 @dataclass(frozen=True)
@@ -405,7 +407,9 @@ class LearningRobot:
             source_a = "teacher"
         corrected_a = ea0 > accept_px or source_a == "teacher"
         grasp = PhaseOutcome(ca, qa, ea0, ea1, na, corrected_a, grasp_ok)
-        changed += self._apply_rules("A", xa, grasp, source_a)
+        idx = self._apply_rules("A", xa, grasp, source_a)
+        changed += idx
+        grasp = replace(grasp, entry=idx[-1])
         if not grasp_ok:
             self._safe_home()
             return self._record(scene, grasp, None, False, "A was not grasped", changed)
@@ -430,7 +434,9 @@ class LearningRobot:
         place_ok = ok and dist <= self.config.tolerances.assembly_mm * self.px_per_mm()
         corrected_b = eb0 > accept_px or source_b == "teacher"
         place = PhaseOutcome(cb, qb, eb0, eb1, nb, corrected_b, place_ok)
-        changed += self._apply_rules("B", xb, place, source_b)
+        idx = self._apply_rules("B", xb, place, source_b)
+        changed += idx
+        place = replace(place, entry=idx[-1])
         return self._record(
             scene, grasp, place, place_ok, "" if place_ok else "A is not on B", changed
         )
@@ -573,8 +579,8 @@ def _episode_row(result: EpisodeResult, memory: ReliabilityMemory) -> dict[str, 
         row[f"{key}_q"] = ph.q_used
         row[f"{key}_source"] = "corrected" if ph.corrected else ph.chosen.source
         row[f"{key}_ok"] = ph.ok
-        if ph.chosen.entry is not None:
-            row[f"r_{key}"] = memory.r[ph.chosen.entry]
+        if ph.entry is not None:  # the reliability after the update (rules 2-4)
+            row[f"r_{key}"] = memory.r[ph.entry]
         steps += ph.servo_moves
     row["servo_steps"] = steps
     return row
