@@ -16,6 +16,13 @@ bp = typer.Typer(
 )
 
 _OPTIMIZER_HELP = "delta (generalised delta rule with momentum) or lm (Levenberg-Marquardt)"
+LrOpt = Annotated[float, typer.Option("--lr", help="Learning rate (delta).")]
+MomentumOpt = Annotated[float, typer.Option(help="Momentum (delta).")]
+SeedOpt = Annotated[int, typer.Option(help="Random seed for the initial weights.")]
+ModelOutOpt = Annotated[
+    Path | None, typer.Option("--model", help="Save the trained net here (.npz).")
+]
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write the learning curve PNG here.")]
 
 
 def register(app: typer.Typer) -> None:
@@ -228,17 +235,13 @@ def train(
     activation: Annotated[str, typer.Option(help="Hidden units: sigmoid, tanh, relu, linear.")] = (
         "sigmoid"
     ),
-    lr: Annotated[float, typer.Option("--lr", help="Learning rate (delta).")] = 0.2,
-    momentum: Annotated[float, typer.Option(help="Momentum (delta).")] = 0.9,
+    lr: LrOpt = 0.2,
+    momentum: MomentumOpt = 0.9,
     batch: Annotated[str, typer.Option(help="full, online or a mini-batch size (delta).")] = "full",
     alpha: Annotated[float, typer.Option(help="L2 penalty on the weights.")] = 0.0,
-    seed: Annotated[int, typer.Option(help="Random seed for the initial weights.")] = 0,
-    model: Annotated[
-        Path | None, typer.Option("--model", help="Save the trained net here (.npz).")
-    ] = None,
-    plot: Annotated[
-        Path | None, typer.Option("--plot", help="Write the learning curve PNG here.")
-    ] = None,
+    seed: SeedOpt = 0,
+    model: ModelOutOpt = None,
+    plot: PlotOpt = None,
 ) -> None:
     """Train a net on DATA.csv and report its error on the training rows."""
     in_names = _split_names(inputs, "--inputs")
@@ -321,15 +324,11 @@ def paper(
     ] = "A",
     epochs: Annotated[int, typer.Option(help="Epochs (the paper: 20000 iterations).")] = 20000,
     optimizer: Annotated[str, typer.Option(help=_OPTIMIZER_HELP)] = "delta",
-    lr: Annotated[float, typer.Option("--lr", help="Learning rate (delta).")] = 0.2,
-    momentum: Annotated[float, typer.Option(help="Momentum (delta).")] = 0.9,
-    seed: Annotated[int, typer.Option(help="Random seed for the initial weights.")] = 0,
-    model: Annotated[
-        Path | None, typer.Option("--model", help="Save the trained net here (.npz).")
-    ] = None,
-    plot: Annotated[
-        Path | None, typer.Option("--plot", help="Write the learning curve PNG here.")
-    ] = None,
+    lr: LrOpt = 0.2,
+    momentum: MomentumOpt = 0.9,
+    seed: SeedOpt = 0,
+    model: ModelOutOpt = None,
+    plot: PlotOpt = None,
 ) -> None:
     """Train the paper's net on its five published rows and compare with its Table 3.
 
