@@ -5,10 +5,7 @@ import numpy as np
 
 from empirobot.learning.scene import (
     left_its_place,
-    offset_in_part_frame,
     placed_on,
-    point_from_part_frame,
-    rotate,
 )
 from empirobot.vision.perceive import perceive
 
@@ -29,19 +26,6 @@ def rect(cx: float, cy: float, w: float, h: float) -> np.ndarray:
             [cx - w / 2, cy + h / 2],
         ]
     )
-
-
-def test_rotate_turns_from_x_towards_y() -> None:
-    np.testing.assert_allclose(rotate(np.array([1.0, 0.0]), 90.0), [0.0, 1.0], atol=1e-12)
-
-
-def test_part_frame_round_trip() -> None:
-    hammer = np.array([[100, 100], [160, 100], [160, 108], [100, 108]])
-    head = np.array([[150, 90], [165, 90], [165, 118], [150, 118]])
-    img = frame([hammer, head])
-    blob = perceive(img).blobs[0]
-    p = np.array([120.0, 104.0])
-    np.testing.assert_allclose(point_from_part_frame(blob, offset_in_part_frame(blob, p)), p)
 
 
 def test_left_its_place() -> None:

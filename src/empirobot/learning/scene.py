@@ -36,36 +36,6 @@ class Scene:
     unknown: tuple[SeenPart, ...] = field(default_factory=tuple)
 
 
-def rotate(v: np.ndarray, angle_deg: float) -> np.ndarray:
-    """Rotate a 2-vector (image frame) by ``angle_deg`` from +x towards +y."""
-    a = np.deg2rad(angle_deg)
-    c, s = np.cos(a), np.sin(a)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
-
-
-def part_frame_angle(blob: Blob) -> float:
-    """The angle of a part's own frame in the image, degrees: its heading when the two ends
-    can be told apart, else its axis angle theta (eq. 6), else 0."""
-    if np.isfinite(blob.heading_deg):
-        return float(blob.heading_deg)
-    if np.isfinite(blob.theta_deg):
-        return float(blob.theta_deg)
-    return 0.0
-
-
-def offset_in_part_frame(blob: Blob, point_px: np.ndarray) -> np.ndarray:
-    """A pixel ``point_px`` (u, v) as an offset from the blob's centroid in its own frame."""
-    d = np.asarray(point_px, dtype=float) - np.array([blob.kx, blob.ky])
-    return rotate(d, -part_frame_angle(blob))
-
-
-def point_from_part_frame(blob: Blob, offset_px: np.ndarray) -> np.ndarray:
-    """The image pixel (u, v) of an offset given in the blob's own frame."""
-    return np.array([blob.kx, blob.ky]) + rotate(
-        np.asarray(offset_px, float), part_frame_angle(blob)
-    )
-
-
 def left_its_place(before: Blob, percept: Percept, *, tol_px: float = 3.0) -> bool:
     """Test of phase 2: the part seen as ``before`` has left its place when no blob of a
     similar area (within 25 %) has its centroid within ``tol_px`` of where it was."""
