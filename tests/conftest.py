@@ -20,3 +20,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "hardware" in item.keywords:
             item.add_marker(skip)
+
+
+@pytest.fixture
+def hardware_app():  # -> typer.Typer with only the hardware commands (teach, run, ...)
+    """A bare app with the hardware commands registered, for CliRunner tests."""
+    import typer
+
+    from empirobot.commands import hardware
+
+    app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+    hardware.register(app)
+    return app

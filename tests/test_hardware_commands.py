@@ -9,7 +9,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
 from empirobot.commands import hardware
@@ -21,13 +20,6 @@ pytest.importorskip("serial")
 
 SAMPLE = Path(__file__).resolve().parents[1] / "src" / "empirobot" / "data" / "sample_frame.png"
 runner = CliRunner()
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    hardware.register(a)
-    return a
 
 
 @pytest.fixture
@@ -66,11 +58,11 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def test_teach_records_grasp_and_place(app, board, frames, tmp_path: Path) -> None:
+def test_teach_records_grasp_and_place(hardware_app, board, frames, tmp_path: Path) -> None:
     out = tmp_path / "taught.csv"
     args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
     keys = "1---a\n2+++f++b\ngg\nq\n"
-    result = runner.invoke(app, [*args, "--out", str(out)], input=keys)
+    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input=keys)
     assert result.exit_code == 0, result.output
     assert "SSC32-V2.50USB" in _text(result)
     assert "recorded 2 pose(s)" in _text(result)
@@ -85,48 +77,50 @@ def test_teach_records_grasp_and_place(app, board, frames, tmp_path: Path) -> No
     # q sent the arm home: base back at 2500 us, gripper open (1200 us)
     assert board.pulse(0) == 2500 and board.pulse(4) == 1200
     # a second session appends to the same file
-    result = runner.invoke(app, [*args, "--out", str(out)], input="a\nq\n")
+    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input="a\nq\n")
     assert result.exit_code == 0, result.output
     assert [r["part"] for r in _rows(out)] == ["A", "B", "A"]
 
 
-def test_teach_on_the_simulated_cell(app, tmp_path: Path) -> None:
+def test_teach_on_the_simulated_cell(hardware_app, tmp_path: Path) -> None:
     out = tmp_path / "sim.csv"
-    result = runner.invoke(app, ["teach", "--out", str(out)], input="4-b\nq\n")
+    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input="4-b\nq\n")
     assert result.exit_code == 0, result.output
     rows = _rows(out)
     assert len(rows) == 1 and rows[0]["part"] == "B" and rows[0]["q_wrist_deg"] == "-5.00"
 
 
-def test_teach_refusals_are_messages(app, board, frames, tmp_path: Path) -> None:
+def test_teach_refusals_are_messages(hardware_app, board, frames, tmp_path: Path) -> None:
     args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
-    result = runner.invoke(app, [*args, "--out", str(tmp_path / "t.csv")], input="1+\nx\nq\n")
+    result = runner.invoke(
+        hardware_app, [*args, "--out", str(tmp_path / "t.csv")], input="1+\nx\nq\n"
+    )
     assert result.exit_code == 0, result.output
     assert "base would leave its limits [-90, 90]: not moved" in _text(result)
     assert "unknown key 'x'" in _text(result)
     assert "nothing recorded" in _text(result)
 
 
-def test_teach_refuses_a_foreign_csv(app, tmp_path: Path) -> None:
+def test_teach_refuses_a_foreign_csv(hardware_app, tmp_path: Path) -> None:
     out = tmp_path / "other.csv"
     out.write_text("a,b\n1,2\n")
-    result = runner.invoke(app, ["teach", "--out", str(out)], input="q\n")
+    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input="q\n")
     assert result.exit_code == 1
     assert "not a taught-poses file" in _text(result)
     assert out.read_text() == "a,b\n1,2\n"
 
 
-def test_teach_dead_board_is_a_clear_error(app, frames, tmp_path: Path) -> None:
+def test_teach_dead_board_is_a_clear_error(hardware_app, frames, tmp_path: Path) -> None:
     with FakeSSC32("dead") as dead:
         path = dead.serve_pty()
         args = ["teach", "--arm", "ssc32", "--port", path, "--camera", str(frames)]
-        result = runner.invoke(app, [*args, "--out", str(tmp_path / "t.csv")], input="q\n")
+        result = runner.invoke(hardware_app, [*args, "--out", str(tmp_path / "t.csv")], input="q\n")
         assert _eventually(lambda: "STOP 4" in dead.lines)
     assert result.exit_code == 1
     assert "did not answer the version query" in _text(result)
 
 
-def test_ctrl_c_in_teach_stops_the_arm(app, board, frames, tmp_path, monkeypatch) -> None:
+def test_ctrl_c_in_teach_stops_the_arm(hardware_app, board, frames, tmp_path, monkeypatch) -> None:
     real = ImageFolderCamera.capture
     calls = []
 
@@ -138,14 +132,16 @@ def test_ctrl_c_in_teach_stops_the_arm(app, board, frames, tmp_path, monkeypatch
 
     monkeypatch.setattr(ImageFolderCamera, "capture", capture)
     args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
-    result = runner.invoke(app, [*args, "--out", str(tmp_path / "t.csv")], input="1-\nh\nq\n")
+    result = runner.invoke(
+        hardware_app, [*args, "--out", str(tmp_path / "t.csv")], input="1-\nh\nq\n"
+    )
     assert result.exit_code == 130
     assert "interrupted" in _text(result)
     assert _eventually(lambda: board.lines[-5:] == [f"STOP {c}" for c in (0, 1, 2, 3, 4)])
 
 
-def test_doctor_all_good(app, board, frames) -> None:
-    result = runner.invoke(app, ["doctor", "--port", board.path, "--camera", str(frames)])
+def test_doctor_all_good(hardware_app, board, frames) -> None:
+    result = runner.invoke(hardware_app, ["doctor", "--port", board.path, "--camera", str(frames)])
     assert result.exit_code == 0, result.output
     assert "ok board answers VER: SSC32-V2.50USB" in _text(result)
     assert "small move and back" in _text(result)
@@ -155,13 +151,13 @@ def test_doctor_all_good(app, board, frames) -> None:
     assert len(moves) >= 2  # out and back
 
 
-def test_doctor_says_what_is_wrong(app, tmp_path: Path) -> None:
+def test_doctor_says_what_is_wrong(hardware_app, tmp_path: Path) -> None:
     dark = tmp_path / "dark"
     dark.mkdir()
     cv2.imwrite(str(dark / "f.png"), np.full((480, 640, 3), 10, np.uint8))
     with FakeSSC32("dead") as dead:
         path = dead.serve_pty()
-        result = runner.invoke(app, ["doctor", "--port", path, "--camera", str(dark)])
+        result = runner.invoke(hardware_app, ["doctor", "--port", path, "--camera", str(dark)])
     assert result.exit_code == 1
     assert "FAIL board: the SSC-32 did not answer the version query" in _text(result)
     assert "FAIL brightness: mean grey 10: lights off or lens cap?" in _text(result)
@@ -170,14 +166,14 @@ def test_doctor_says_what_is_wrong(app, tmp_path: Path) -> None:
     img = np.full((480, 640, 3), 220, np.uint8)
     cv2.rectangle(img, (100, 100), (200, 200), (30, 30, 30), -1)
     cv2.imwrite(str(one / "f.png"), img)
-    result = runner.invoke(app, ["doctor", "--camera", str(one)])
+    result = runner.invoke(hardware_app, ["doctor", "--camera", str(one)])
     assert result.exit_code == 1
     assert "expected parts A and B, found 1" in _text(result)
-    result = runner.invoke(app, ["doctor"])
+    result = runner.invoke(hardware_app, ["doctor"])
     assert result.exit_code == 1 and "needs --port, --camera or both" in _text(result)
 
 
-def test_calibrate_records_centre_and_gain(app, board, tmp_path: Path) -> None:
+def test_calibrate_records_centre_and_gain(hardware_app, board, tmp_path: Path) -> None:
     cell = tmp_path / "cell.toml"
     # base: 0 deg found at 1500 + 2 * 20 = 1540 us; +45 deg at the guess (1540 + 500) - 40
     # = 2000 us -> gain 460 / 45 = 10.222 us/deg, sign +1. shoulder: skipped.
@@ -186,7 +182,7 @@ def test_calibrate_records_centre_and_gain(app, board, tmp_path: Path) -> None:
     # (a line of keys, then an empty line = Enter: record)
     keys = "++\n\n--\n\ns\nfff---\n\n\n\n\n"
     result = runner.invoke(
-        app, ["calibrate", "--port", board.path, "--cell", str(cell)], input=keys
+        hardware_app, ["calibrate", "--port", board.path, "--cell", str(cell)], input=keys
     )
     assert result.exit_code == 0, result.output
     assert "does not exist: starting from the default cell" in _text(result)
@@ -199,10 +195,10 @@ def test_calibrate_records_centre_and_gain(app, board, tmp_path: Path) -> None:
     assert cfg.servos["wrist"].us_per_deg == pytest.approx(500 / 45)
 
 
-def test_calibrate_quit_leaves_cell_untouched(app, board, tmp_path: Path) -> None:
+def test_calibrate_quit_leaves_cell_untouched(hardware_app, board, tmp_path: Path) -> None:
     cell = tmp_path / "cell.toml"
     result = runner.invoke(
-        app, ["calibrate", "--port", board.path, "--cell", str(cell)], input="+q\n"
+        hardware_app, ["calibrate", "--port", board.path, "--cell", str(cell)], input="+q\n"
     )
     assert result.exit_code == 1
     assert "calibration abandoned" in _text(result)
@@ -239,8 +235,8 @@ def test_jog_teacher_is_a_teacher(board) -> None:
         (["teach", "--cell", "missing.toml"], "missing.toml: no such file"),
     ],
 )
-def test_bad_options_are_one_line_errors(app, args, message) -> None:
-    result = runner.invoke(app, args, input="q\n")
+def test_bad_options_are_one_line_errors(hardware_app, args, message) -> None:
+    result = runner.invoke(hardware_app, args, input="q\n")
     assert result.exit_code == 1
     assert message in _text(result)
     assert "Traceback" not in result.output

@@ -3,38 +3,29 @@
 from pathlib import Path
 
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from empirobot.commands import hardware
 from empirobot.robot.ssc32_emulator import FakeSSC32
 
 runner = CliRunner()
 
 
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    hardware.register(a)
-    return a
-
-
-def test_run_teaches_then_learns_and_continues(app, tmp_path: Path) -> None:
+def test_run_teaches_then_learns_and_continues(hardware_app, tmp_path: Path) -> None:
     data = tmp_path / "data"
-    result = runner.invoke(app, ["run", "--episodes", "2", "--data", str(data)])
+    result = runner.invoke(hardware_app, ["run", "--episodes", "2", "--data", str(data)])
     assert result.exit_code == 0, result.output
     assert "taught scene 6/6" in result.output and "trained on 6 taught scenes" in result.output
     assert result.output.count("episode ") == 2
     assert (data / "models" / "robot.npz").exists()
     assert (data / "experience.sqlite3").exists()
     # a second run continues: no teaching, the memory comes back from the store
-    result = runner.invoke(app, ["run", "--episodes", "1", "--data", str(data)])
+    result = runner.invoke(hardware_app, ["run", "--episodes", "1", "--data", str(data)])
     assert result.exit_code == 0, result.output
     assert "continuing from" in result.output and "taught scene" not in result.output
     assert "/1 assemblies succeeded" in result.output
 
 
-def test_run_on_a_real_arm_needs_a_teacher_first(app, tmp_path: Path) -> None:
+def test_run_on_a_real_arm_needs_a_teacher_first(hardware_app, tmp_path: Path) -> None:
     pytest.importorskip("serial")
     frames = tmp_path / "frames"
     frames.mkdir()
@@ -44,6 +35,6 @@ def test_run_on_a_real_arm_needs_a_teacher_first(app, tmp_path: Path) -> None:
     with FakeSSC32(time_scale=0.05) as board:
         port = board.serve_pty()
         args = ["run", "--arm", "ssc32", "--port", port, "--camera", str(frames)]
-        result = runner.invoke(app, [*args, "--data", str(tmp_path / "d")], input="q\n")
+        result = runner.invoke(hardware_app, [*args, "--data", str(tmp_path / "d")], input="q\n")
     assert result.exit_code == 1
     assert "nothing learned yet" in result.output and "--teacher" in result.output

@@ -30,6 +30,7 @@ CellOpt = Annotated[
 ]
 BaudOpt = Annotated[int, typer.Option("--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")]
 ArmOpt = Annotated[str, typer.Option("--arm", help="sim or ssc32")]
+SimSeedOpt = Annotated[int, typer.Option("--seed", help="scene seed of the simulated cell")]
 CameraOpt = Annotated[
     str,
     typer.Option(
@@ -428,7 +429,7 @@ def teach_cmd(
         Path, typer.Option("--out", help="CSV of the taught poses (appended to)")
     ] = Path("taught.csv"),
     baud: BaudOpt = 9600,
-    seed: Annotated[int, typer.Option("--seed", help="scene seed of the simulated cell")] = 0,
+    seed: SimSeedOpt = 0,
 ) -> None:
     """Jog the arm with keys and record grasp (A) and place (B) poses for the parts seen."""
     from empirobot.robot.factory import make_camera, make_cell
@@ -890,7 +891,7 @@ def run_cmd(
         Path, typer.Option("--data", help="the robot's data folder (continued from)")
     ] = Path("empirobot-data"),
     baud: BaudOpt = 9600,
-    seed: Annotated[int, typer.Option("--seed", help="scene seed of the simulated cell")] = 0,
+    seed: SimSeedOpt = 0,
 ) -> None:
     """The learning robot: episodes of see, grasp A, place on B, test, learn."""
     from rich.markup import escape

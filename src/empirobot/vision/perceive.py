@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from empirobot.vision._buffers import recycled
 from empirobot.vision.blobs import DEFAULT_MIN_AREA, find_blobs
-from empirobot.vision.features import blob_features
+from empirobot.vision.features import Features, blob_features
 from empirobot.vision.pattern import PATTERN_SIZE, blob_pattern, fit_scale
 from empirobot.vision.threshold import (
     DEFAULT_THRESHOLD,
@@ -24,8 +24,10 @@ MIN_ELONGATION_TO_TURN = 0.05  # rounder blobs keep their patterns unturned
 
 
 @dataclass(frozen=True, eq=False)
-class Blob:
-    """One part seen in a frame. Pixels, full-image coordinates, x right, y DOWN.
+class Blob(Features):
+    """One part seen in a frame: its `Features` and where and how it was seen. Pixels,
+    full-image coordinates, x right, y DOWN. Blobs compare by identity (two parts with
+    equal features are still two parts).
 
     area, kx, ky, ix, iy, ixy, theta_deg: eq. (1)-(6), see `empirobot.vision.features`
     (theta in (-90, 90], clockwise on screen; NaN with theta_defined=False when isotropic;
@@ -37,16 +39,9 @@ class Blob:
     pattern_scale: image pixels per pattern cell. touches_border: the part may be cut off.
     """
 
-    area: int
-    kx: float
-    ky: float
-    ix: float
-    iy: float
-    ixy: float
-    theta_deg: float
-    heading_deg: float
-    theta_defined: bool
-    elongation: float
+    __eq__ = object.__eq__  # identity, not Features' field-wise equality
+    __hash__ = object.__hash__
+
     touches_border: bool
     bbox: tuple[int, int, int, int]
     mask: np.ndarray
@@ -129,16 +124,7 @@ def perceive(
         pattern.flags.writeable = False
         blobs.append(
             Blob(
-                area=f.area,
-                kx=f.kx,
-                ky=f.ky,
-                ix=f.ix,
-                iy=f.iy,
-                ixy=f.ixy,
-                theta_deg=f.theta_deg,
-                heading_deg=f.heading_deg,
-                theta_defined=f.theta_defined,
-                elongation=f.elongation,
+                **{k.name: getattr(f, k.name) for k in fields(Features)},
                 touches_border=r.touches_border,
                 bbox=r.bbox,
                 mask=r.mask,
