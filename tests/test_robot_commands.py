@@ -24,16 +24,23 @@ def test_report_of_an_empty_folder(tmp_path: Path) -> None:
     assert "no experience.sqlite3" in result.output
 
 
-def test_report_of_a_damaged_model(tmp_path: Path) -> None:
+def write_episodes(folder: Path, n: int) -> None:
+    """An experience store with ``n`` episodes, every other one a failure."""
     import numpy as np
 
     from empirobot.control.empirical import ReliabilityMemory
     from empirobot.store import ExperienceStore
 
-    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
+    with ExperienceStore(folder / "experience.sqlite3") as st:
         m = ReliabilityMemory(scales={"A": np.ones(3), "B": np.ones(2)})
-        i = m.add("A", np.zeros(3), np.zeros(4), "servo")
-        st.record_episode({"mode": "episode", "success": True}, m, [i])
+        for k in range(n):
+            i = m.add("A", np.full(3, float(k)), np.zeros(4), "servo")
+            note = "" if k % 2 == 0 else "A is not on B"
+            st.record_episode({"mode": "episode", "success": not note, "note": note}, m, [i])
+
+
+def test_report_of_a_damaged_model(tmp_path: Path) -> None:
+    write_episodes(tmp_path, 1)
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "parts.npz").write_bytes(b"garbage")
     result = runner.invoke(app, ["report", "--data", str(tmp_path)])
@@ -42,17 +49,7 @@ def test_report_of_a_damaged_model(tmp_path: Path) -> None:
 
 
 def test_report_writes_html(tmp_path: Path) -> None:
-    import numpy as np
-
-    from empirobot.control.empirical import ReliabilityMemory
-    from empirobot.store import ExperienceStore
-
-    with ExperienceStore(tmp_path / "experience.sqlite3") as st:
-        m = ReliabilityMemory(scales={"A": np.ones(3), "B": np.ones(2)})
-        for k in range(5):
-            i = m.add("A", np.full(3, float(k)), np.zeros(4), "servo")
-            st.record_episode({"mode": "episode", "success": k % 2 == 0,
-                               "note": "" if k % 2 == 0 else "A is not on B"}, m, [i])  # fmt: skip
+    write_episodes(tmp_path, 5)
     result = runner.invoke(app, ["report", "--data", str(tmp_path)])
     assert result.exit_code == 0, result.output
     html = (tmp_path / "experience-report.html").read_text()
