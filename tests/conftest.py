@@ -27,8 +27,8 @@ def hardware_app():  # -> typer.Typer with only the hardware commands (teach, ru
     """A bare app with the hardware commands registered, for CliRunner tests."""
     import typer
 
-    from empirobot.commands import hardware
+    from empirobot.commands import register_all
 
     app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    hardware.register(app)
+    register_all(app, only=("hardware", "run"))
     return app

@@ -18,9 +18,9 @@ if shutil.which("tmux") is None:
 
 SAMPLE = Path(__file__).resolve().parents[1] / "src" / "empirobot" / "data" / "sample_frame.png"
 RUNNER = """import sys, typer
-from empirobot.commands import hardware
+from empirobot.commands import register_all
 app = typer.Typer(add_completion=False)
-hardware.register(app)
+register_all(app, only=("hardware", "run"))
 app(sys.argv[1:], prog_name="empirobot")
 """
 

@@ -10,9 +10,6 @@ and `register_all` adds every command, each run inside `_common.mapped_errors` (
 place that turns user errors into a line and an exit code). Command functions declare
 their options as ``Annotated[type, typer.Option(...)]`` with the shared types of
 `empirobot.commands._common`.
-
-Backward compatible: a module without COMMANDS but with ``register(app)`` is still
-registered by calling it (the old scheme; to be replaced by COMMANDS).
 """
 
 from __future__ import annotations
@@ -26,15 +23,11 @@ import typer
 
 from empirobot.commands._common import user_errors
 
-MODULES: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim", "art1", "robot", "serve")
+MODULES: tuple[str, ...] = ("identify", "hardware", "run", "bpnet", "sim", "art1", "robot", "serve")
 
 
 def register_module(app: typer.Typer, module: ModuleType) -> None:
     """Add one command module's COMMANDS to ``app`` (under its GROUP when it has one)."""
-    commands = getattr(module, "COMMANDS", None)
-    if commands is None:
-        module.register(app)  # the old scheme
-        return
     target = app
     group = getattr(module, "GROUP", None)
     if group:
@@ -42,7 +35,7 @@ def register_module(app: typer.Typer, module: ModuleType) -> None:
             name=group, help=getattr(module, "GROUP_HELP", None), no_args_is_help=True
         )
         app.add_typer(target, name=group)
-    for name, func in commands.items():
+    for name, func in module.COMMANDS.items():
         target.command(name, help=_help(func))(user_errors(func))
 
 
