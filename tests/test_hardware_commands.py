@@ -2,6 +2,7 @@
 
 import csv
 import os
+import re
 import shutil
 import time
 from pathlib import Path
@@ -58,36 +59,142 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def test_teach_records_grasp_and_place(hardware_app, board, frames, tmp_path: Path) -> None:
+def test_teach_writes_one_taught_example_per_scene(
+    hardware_app, board, frames, tmp_path: Path
+) -> None:
+    """A scene's grasp of A and place on B are one row of the one taught-pose CSV (the
+    format of `sim teach`), the features those of the look; a second session appends."""
+    from empirobot.control.neurovision import features_a, features_b
+    from empirobot.learning.teaching import TAUGHT_COLUMNS, read_taught_csv
+    from empirobot.vision import perceive
+
     out = tmp_path / "taught.csv"
     args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
     keys = "1---a\n2+++f++b\ngg\nq\n"
     result = runner.invoke(hardware_app, [*args, "--out", str(out)], input=keys)
     assert result.exit_code == 0, result.output
     assert "SSC32-V2.50USB" in _text(result)
-    assert "recorded 2 pose(s)" in _text(result)
+    assert "taught 1 example(s), appended to" in _text(result)
     rows = _rows(out)
-    assert [r["part"] for r in rows] == ["A", "B"]
-    # A is the hammer of the sample frame, B the square frame (the largest blob)
-    assert float(rows[0]["kx_px"]) == pytest.approx(226.5, abs=0.5)
-    assert float(rows[1]["area_px"]) > float(rows[0]["area_px"])
-    # base 90 - 3 * 5 = 75 deg (pulse 1500 + 75 * 2000/180 = 2333); shoulder -10 + 15 + 2
-    assert rows[0]["q_base_deg"] == "75.00" and rows[0]["pulse_base_us"] == "2333"
-    assert rows[1]["q_shoulder_deg"] == "7.00"
+    assert tuple(rows[0]) == TAUGHT_COLUMNS and len(rows) == 1
+    row = rows[0]
+    assert re.fullmatch(r"arm:ssc32:\d{8}T\d{6}Z:1", row["scene"])
+    # A is the hammer of the sample frame, B the square frame (the largest blob), as the
+    # learning robot perceives them: net A's inputs (heading) and net B's
+    blobs = [b for b in perceive(cv2.imread(str(SAMPLE))).blobs if not b.touches_border]
+    want = [*features_a(blobs[1]), *features_b(blobs[0])]
+    got = [float(row[c]) for c in ("a_kx", "a_ky", "a_angle_deg", "b_kx", "b_ky")]
+    np.testing.assert_allclose(got, want, atol=1e-3)
+    assert float(row["a_kx"]) == pytest.approx(226.5, abs=0.5)
+    assert float(row["a_area"]) == pytest.approx(blobs[1].area)
+    # base 90 - 3 * 5 = 75 deg; shoulder -10 at the grasp, -10 + 15 + 2 = 7 at the place
+    grasp = [float(row[f"grasp_th{k}"]) for k in range(1, 5)]
+    place = [float(row[f"place_th{k}"]) for k in range(1, 5)]
+    assert grasp == [75.0, -10.0, -20.0, 0.0] and place == [75.0, 7.0, -20.0, 0.0]
+    # no red marker in the replayed frames: not seen, left empty; the person's assembly
+    assert row["marker_grasp_u"] == row["marker_place_v"] == "" and row["assembled"] == "1"
     # q sent the arm home: base back at 2500 us, gripper open (1200 us)
     assert board.pulse(0) == 2500 and board.pulse(4) == 1200
-    # a second session appends to the same file
-    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input="a\nq\n")
+    # a second session appends, the rows there kept byte for byte (here edited by hand)
+    before = out.read_text().replace(".0000,", ".0,")
+    out.write_text(before)
+    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input="a\n2+b\nq\n")
     assert result.exit_code == 0, result.output
-    assert [r["part"] for r in _rows(out)] == ["A", "B", "A"]
+    assert out.read_text().startswith(before)
+    back = read_taught_csv(out)
+    assert len(back) == 2 and back[1].place_q[1] == -5.0
 
 
-def test_teach_on_the_simulated_cell(hardware_app, tmp_path: Path) -> None:
+def test_teach_a_grasp_without_its_place_is_not_written(
+    hardware_app, board, frames, tmp_path: Path
+) -> None:
+    out = tmp_path / "taught.csv"
+    args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
+    keys = "b\na\n1-a\nh\nb\n1-a\n1-b\na\nq\n"
+    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input=keys)
+    assert result.exit_code == 0, result.output
+    text = _text(result)
+    assert "show the grasp of A first (a), then the place on B (b)" in text
+    assert "recorded the grasp of A again at [85.0, -10.0, -20.0, 0.0] deg" in text
+    assert "look 2: saw B, A (the grasp of A shown before was dropped)" in text
+    assert "the scene of look 2 is taught: lay out a new one, then h" in text
+    (row,) = _rows(out)  # the scene of look 2 only, its grasp at 85 deg, the place at 80
+    assert row["scene"].endswith(":2") and (row["grasp_th1"], row["place_th1"]) == (
+        "85.0000",
+        "80.0000",
+    )
+
+
+def _jog(q0: list[float], q: list[float]) -> tuple[str, list[float]]:
+    """The coarse (5 deg) jog keys from q0 to about q, joint by joint, and where they end."""
+    keys, end = "", list(q0)
+    for j, (a, b) in enumerate(zip(q0, q, strict=True)):
+        n = round((b - a) / 5.0)
+        keys += f"c{j + 1}" + ("+" if n > 0 else "-") * abs(n)
+        end[j] = a + 5.0 * n
+    return keys, end
+
+
+def test_teach_records_what_the_learning_robot_records(hardware_app, tmp_path: Path) -> None:
+    """On the simulated cell, teach's row is what LearningRobot.teach records for the same
+    poses on the same scene: the look's features and the marker seen at each pose."""
+    from empirobot.backends import make_cell
+    from empirobot.config import default_cell_config
+    from empirobot.learning.robot import LearningRobot
+    from empirobot.learning.teaching import read_taught_csv
+
+    cell = make_cell(default_cell_config(), seed=0)
+    home = [90.0, -10.0, -20.0, 0.0]
+    qa, qb = cell.teacher.grasp_joints("A"), cell.teacher.place_joints("B")
     out = tmp_path / "sim.csv"
-    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input="4-b\nq\n")
+    to_a, at_a = _jog(home, list(qa))
+    to_b, _ = _jog(at_a, list(qb))
+    keys = f"{to_a}a{to_b}b"
+    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input=f"{keys}\nq\n")
     assert result.exit_code == 0, result.output
-    rows = _rows(out)
-    assert len(rows) == 1 and rows[0]["part"] == "B" and rows[0]["q_wrist_deg"] == "-5.00"
+    (row,) = read_taught_csv(out)
+    assert row.scene.startswith("arm:sim:")
+    assert row.saw_grasp_marker and row.saw_place_marker, result.output[-1500:]
+
+    class Shows:  # the poses the person showed
+        def grasp_joints(self, part):
+            return row.grasp_q
+
+        def place_joints(self, part):
+            return row.place_q
+
+    robot = LearningRobot(cell.arm, cell.camera, cell.config)
+    robot.teach(Shows(), scene="the same scene")
+    e = robot.taught[0]
+    np.testing.assert_allclose(row.xa, e.xa, atol=1e-3)
+    np.testing.assert_allclose(row.xb, e.xb, atol=1e-3)
+    assert row.a_area == pytest.approx(e.a_area)
+    np.testing.assert_allclose(row.marker_grasp_px, e.marker_grasp_px, atol=1.0)
+    np.testing.assert_allclose(row.marker_place_px, e.marker_place_px, atol=1.0)
+
+
+def test_teach_csv_trains_a_net_and_is_no_sim_scene(
+    hardware_app, board, frames, tmp_path: Path
+) -> None:
+    """bpnet train reads what teach wrote; learn --taught-csv says it cannot replay it."""
+    from empirobot.cli import app
+
+    out = tmp_path / "taught.csv"
+    args = ["teach", "--arm", "ssc32", "--port", board.path, "--camera", str(frames)]
+    keys = "".join(f"1{'-' * k}a2+b\nh\n" for k in range(1, 5)) + "q\n"
+    result = runner.invoke(hardware_app, [*args, "--out", str(out)], input=keys)
+    assert result.exit_code == 0, result.output
+    assert len(_rows(out)) == 4
+    train = ["bpnet", "train", str(out), "--inputs", "a_kx,a_ky,a_angle_deg"]
+    train += ["--outputs", "grasp_th1,grasp_th2,grasp_th3,grasp_th4", "--epochs", "50"]
+    result = runner.invoke(app, [*train, "--model", str(tmp_path / "a.npz")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "a.npz").exists()
+    learn = ["learn", "--episodes", "1", "--data", str(tmp_path / "d"), "--taught-csv", str(out)]
+    result = runner.invoke(app, learn)
+    assert result.exit_code == 1
+    assert "was taught on a real arm (empirobot teach)" in _text(result)
+    assert "Traceback" not in result.output
 
 
 def test_teach_refusals_are_messages(hardware_app, board, frames, tmp_path: Path) -> None:
@@ -98,16 +205,34 @@ def test_teach_refusals_are_messages(hardware_app, board, frames, tmp_path: Path
     assert result.exit_code == 0, result.output
     assert "base would leave its limits [-90, 90]: not moved" in _text(result)
     assert "unknown key 'x'" in _text(result)
-    assert "nothing recorded" in _text(result)
+    assert "nothing taught" in _text(result) and not (tmp_path / "t.csv").exists()
 
 
-def test_teach_refuses_a_foreign_csv(hardware_app, tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("a,b\n1,2\n", "not a taught-pose CSV (missing columns scene, a_kx"),
+        (  # the old teach format, one row per pose
+            "part,look,kx_px,ky_px,theta_deg,heading_deg,area_px,q_base_deg\nA,1,1,2,3,4,5,6\n",
+            "its columns are part, look, kx_px",
+        ),
+        (None, "line 3, a_kx: not a number: 'x'"),  # a damaged row: never appended to
+    ],
+)
+def test_teach_refuses_a_foreign_csv(hardware_app, tmp_path: Path, text, message) -> None:
+    from empirobot.learning.teaching import TAUGHT_COLUMNS
+
     out = tmp_path / "other.csv"
-    out.write_text("a,b\n1,2\n")
-    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input="q\n")
+    if text is None:
+        row = ["arm:sim:1:1", *["1"] * (len(TAUGHT_COLUMNS) - 1)]
+        text = ",".join(TAUGHT_COLUMNS) + "\n" + ",".join(row) + "\n"
+        text += ",".join([row[0], "x", *row[2:]]) + "\n"
+    out.write_text(text)
+    result = runner.invoke(hardware_app, ["teach", "--out", str(out)], input="1-a2+b\nq\n")
     assert result.exit_code == 1
-    assert "not a taught-poses file" in _text(result)
-    assert out.read_text() == "a,b\n1,2\n"
+    assert message in _text(result)
+    assert "a taught-pose CSV has scene, a_kx" in _text(result) or text.startswith("scene")
+    assert out.read_text() == text
 
 
 def test_teach_dead_board_is_a_clear_error(hardware_app, frames, tmp_path: Path) -> None:

@@ -74,12 +74,15 @@ def test_teach_in_a_terminal(session) -> None:
     for key in ("1", "-", "-", "a", "2", "+", "b"):
         _tmux("send-keys", "-t", name, key)
         time.sleep(0.3)
-    screen = _wait_screen(name, "recorded 1 grasp(s) of A, 1 placement(s) on B")
+    screen = _wait_screen(name, "taught 1 example(s) -> taught.csv")
     assert ">  2 shoulder     -5.0 deg" in screen  # the live screen follows the keys
     _tmux("send-keys", "-t", name, "q")
     _wait_screen(name, "EXIT=0")
     lines = (folder / "taught.csv").read_text().splitlines()
-    assert len(lines) == 3 and lines[1].startswith("A,1,") and ",80.00,-10.00," in lines[1]
+    assert len(lines) == 2 and lines[0].startswith("scene,a_kx,a_ky,a_angle_deg,")
+    # the grasp at base 80, shoulder -10; the place at shoulder -5
+    assert lines[1].startswith("arm:ssc32:") and ",80.0000,-10.0000,-20.0000," in lines[1]
+    assert ",80.0000,-5.0000,-20.0000," in lines[1]
 
 
 def test_ctrl_c_in_a_terminal_stops_the_arm(session) -> None:

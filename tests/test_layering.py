@@ -22,6 +22,7 @@ RANK = {
     "datalock": 1,
     "config": 2,
     "datasets": 2,
+    "taught": 2,
     "vision": 3,
     "nets": 3,
     "robot": 3,

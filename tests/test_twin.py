@@ -17,6 +17,7 @@ pytest.importorskip("serial")
 from empirobot.hardware.rehearsal import rehearse
 from empirobot.hardware.twin import Twin
 from empirobot.robot.ssc32 import SSC32Arm
+from empirobot.taught import read_taught_csv
 
 runner = CliRunner()
 
@@ -107,19 +108,23 @@ def test_calibrate_on_the_twin_stays_within_tight_limits(hardware_app, tmp_path:
 
 
 def test_rehearsal_on_the_twin(tmp_path: Path) -> None:
-    """doctor, a calibration of one joint, teach 3 poses, run --teacher: 3 scenes taught,
+    """doctor, a calibration of one joint, teach 2 scenes, run --teacher: 3 scenes taught,
     3 episodes, on the hobby cell; all through the pty and the camera URL, keys typed by a
     scripted person (the board's moves 50 times faster than real time)."""
     with Twin(time_scale=0.02, seed=0) as twin:
         result = rehearse(
-            twin, tmp_path, calibrate=("base",), teach_poses=3, teach_scenes=3, episodes=3
+            twin, tmp_path, calibrate=("base",), teach_examples=2, teach_scenes=3, episodes=3
         )
     text = "\n".join(line for lines in result.transcripts.values() for line in lines)
     assert "Traceback" not in text and "error:" not in text
     assert result.doctor_status == 0
     (base,) = result.calibration  # commanded to 0 deg, the base goes within 1 deg of it
     assert base.centre_error_deg < 1.0 < base.nominal_centre_error_deg  # (1.69 uncalibrated)
-    assert result.taught_rows == 3
+    # teach wrote 2 rows of the one taught-pose CSV, the marker seen at every pose
+    assert result.taught_rows == 2 and result.taught_markers == (2, 2)
+    (first, second) = read_taught_csv(tmp_path / "taught.csv")
+    assert first.scene.startswith("arm:ssc32:") and first.scene != second.scene
+    assert np.linalg.norm(first.xa[:2] - second.xa[:2]) > 1.0  # two scenes, two looks
     assert result.run_status == 0 and result.episodes == 3
     assert result.run_summary.endswith(f"in {tmp_path / 'data'}")
     assert result.report.out_of_limits == 0, result.report.examples

@@ -1,107 +1,36 @@
-"""`empirobot teach`, `doctor`, `calibrate` and `twin`: a person with a real arm (or
-the simulated one, or the twin). Thin: parse the options, call empirobot.hardware (jog,
-doctor, twin, rehearsal), empirobot.robot.calibration and the learning robot, print.
-
-Keys are read from the terminal one at a time, or from scripted lines when stdin is not a
-terminal (empirobot.robot.keys). Ctrl-C, SIGTERM and SIGHUP in any command send STOP to the
-arm's channels before exiting (empirobot.robot.safety).
+"""`empirobot teach`, `doctor`, `calibrate` and `twin`: a person with a real arm (or the
+simulated one, or the twin). Parse the options (commands._arm), call empirobot.hardware
+(teach_session, doctor, twin) and empirobot.robot.calibration, print. Keys come from the
+terminal one at a time, or from scripted lines when stdin is not a terminal.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
-from functools import wraps
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import (
-    console,
-    count_option,
-    finite_option,
-    seed_option,
-    user_errors,
+from empirobot.commands._arm import (  # noqa: F401 (EpisodesOpt: for commands.run)
+    ArmOpt,
+    BaudOpt,
+    CameraOpt,
+    CellOpt,
+    EpisodesOpt,
+    PortOpt,
+    RehearseEpisodesOpt,
+    SimSeedOpt,
+    TeachScenesOpt,
+    TimeScaleOpt,
+    TwinSeedOpt,
+    _is_tty,
+    _load_config,
+    _make_arm,
+    arm_command,
 )
+from empirobot.commands._common import console
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
-
-PortOpt = Annotated[
-    str | None, typer.Option("--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0 or COM3")
-]
-CellOpt = Annotated[
-    Path | None, typer.Option("--cell", help="cell.toml (default: the built-in cell)")
-]
-BaudOpt = Annotated[int, typer.Option("--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")]
-ArmOpt = Annotated[str, typer.Option("--arm", help="sim or ssc32")]
-SimSeedOpt = seed_option("scene seed of the simulated cell, 0..2147483647")
-TwinSeedOpt = seed_option("the twin's hidden truth and scenes, 0..2147483647")
-TimeScaleOpt = finite_option(
-    "--time-scale",
-    "multiplies the board's move times (0.1: 10x faster)",
-    min=0.0,
-    max=100.0,
-    min_open=True,
-)
-EpisodesOpt = count_option("--episodes", "episodes to run", min=0, max=100_000)
-RehearseEpisodesOpt = count_option("--episodes", "with --rehearse: episodes", min=0, max=10_000)
-TeachScenesOpt = count_option("--teach", "scenes to teach first", min=0, max=1000)
-CameraOpt = Annotated[
-    str,
-    typer.Option(
-        "--camera",
-        help="sim, a device index (0), a folder of images / a video (looped), or an image URL",
-    ),
-]
-
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def arm_command(func: F) -> F:
-    """user_errors, and SIGTERM / SIGHUP handled like Ctrl-C (the arm is stopped on the way
-    out); a signal ends the command with one line and status 128 + its number."""
-
-    @wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from empirobot.robot.safety import SignalStop, stop_signals
-
-        try:
-            with stop_signals():
-                return func(*args, **kwargs)
-        except SignalStop as exc:
-            typer.echo(f"stopped by {exc.name}: the arm was sent STOP", err=True)
-            raise typer.Exit(128 + exc.signum) from None
-
-    return user_errors(wrapper)  # type: ignore[return-value]
-
-
-# --------------------------------------------------------------------------- shared
-
-
-def _load_config(cell: Path | None) -> Any:
-    from empirobot.config import default_cell_config, load_cell_config
-
-    return default_cell_config() if cell is None else load_cell_config(cell)
-
-
-def _make_arm(kind: str, config: Any, **kw: Any) -> Any:
-    """make_arm with bad option values (--arm, --baud) as one clear user error."""
-    from empirobot.backends import make_arm
-    from empirobot.errors import EmpirobotError
-
-    try:
-        return make_arm(kind, config, **kw)
-    except (ValueError, TypeError) as exc:
-        raise EmpirobotError(f"--arm {kind}: {exc}") from None
-
-
-def _is_tty(stream: Any) -> bool:
-    from empirobot.robot.keys import is_tty
-
-    return is_tty(stream)
-
-
-# --------------------------------------------------------------------------- teach
 
 
 def teach_cmd(
@@ -109,82 +38,37 @@ def teach_cmd(
     port: PortOpt = None,
     camera_spec: CameraOpt = "sim",
     cell: CellOpt = None,
-    out: Annotated[
-        Path, typer.Option("--out", help="CSV of the taught poses (appended to)")
-    ] = Path("taught.csv"),
+    out: Annotated[Path, typer.Option("--out", help="the taught-pose CSV (appended to)")] = Path(
+        "taught.csv"
+    ),
     baud: BaudOpt = 9600,
     seed: SimSeedOpt = 0,
     dashboard: DashboardOpt = False,
     dashboard_host: DashHostOpt = "127.0.0.1",
     dashboard_port: DashPortOpt = 0,
 ) -> None:
-    """Jog the arm with keys and record grasp (A) and place (B) poses for the parts seen."""
-    import numpy as np
+    """Jog the arm with keys and show the grasp of A (a) and the place on B (b), one scene
+    at a time; each scene is one row of the taught-pose CSV (as `sim teach` writes)."""
+    from contextlib import closing
 
     from empirobot.backends import make_camera, make_cell
     from empirobot.commands.serve import camera_session
-    from empirobot.hardware.jog import (
-        TeachState,
-        look,
-        read_existing,
-        teach_keys,
-        teach_screen,
-        write_rows,
-    )
-    from empirobot.robot.keys import LINE_END, key_reader
+    from empirobot.hardware.teach_session import teach_session
+    from empirobot.robot.keys import key_reader
     from empirobot.robot.safety import stopping
 
     config = _load_config(cell)
-    existing = read_existing(out)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
     camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
     con = console()
-    tty = _is_tty(sys.stdin) and con.is_terminal
-    where = f" on {port}" if arm_kind == "ssc32" else ""
-    dash_cm = camera_session(camera, arm, dashboard, dashboard_host, dashboard_port)
-    try:
-        with stopping(arm), dash_cm as dash:
-            if dash is not None:  # the camera live in a page, STOP there
-                arm, camera = dash.arm, dash.camera
-            opener = getattr(arm, "open", None)
-            if callable(opener):
-                opener()
-            version = getattr(arm, "version_", None)
-            title = f"teach: arm {arm_kind}{where}" + (f" ({version})" if version else "")
-            state = TeachState(q=np.asarray(arm.joints()), limits=np.asarray(arm.limits_deg))
-            look(state, arm, camera, config)
-
-            def save() -> None:
-                write_rows(out, state.rows, existing)
-
-            screen = lambda: teach_screen(state, arm, title, out, camera_spec)  # noqa: E731
-            with key_reader() as keys:
-                if tty:
-                    from rich.live import Live
-
-                    with Live(screen(), console=con, auto_refresh=False) as live:
-                        for key in keys:
-                            if not teach_keys(state, key, arm, camera, config, save):
-                                break
-                            live.update(screen(), refresh=True)
-                else:
-                    con.print(screen())
-                    for key in keys:
-                        if key in (LINE_END, "\n"):
-                            con.print(screen())
-                            continue
-                        if not teach_keys(state, key, arm, camera, config, save):
-                            break
-            arm.home()
-    finally:
-        arm.close()
-        camera.close()
-    n = len(state.rows)
-    con.print(f"recorded {n} pose(s) in {out}" if n else "nothing recorded")
-
-
-# --------------------------------------------------------------------------- doctor
+    live = _is_tty(sys.stdin) and con.is_terminal
+    watch = camera_session(camera, arm, dashboard, dashboard_host, dashboard_port)
+    with closing(arm), closing(camera), stopping(arm), watch as dash, key_reader() as keys:
+        if dash is not None:  # the camera live in a page, STOP there
+            arm, camera = dash.arm, dash.camera
+        n = teach_session(arm, camera, config, keys, con, out, arm_kind, port, camera_spec, live)
+    con.print(f"taught {n} example(s), appended to {out}" if n else "nothing taught")
 
 
 def doctor_cmd(
@@ -211,67 +95,25 @@ def doctor_cmd(
 ) -> None:
     """Check the board (version, a small move and back), the camera and the data folder;
     say what is wrong and what to do."""
-    from rich.markup import escape
-
     from empirobot.backends import make_camera
     from empirobot.errors import EmpirobotError
-    from empirobot.hardware.doctor import Check, doctor_board, doctor_camera, doctor_data
-    from empirobot.robot.safety import stopping
+    from empirobot.hardware import doctor as dr
 
     if port is None and camera_spec is None and data is None:
         raise EmpirobotError("doctor needs --port, --camera, --data or some of them")
     if salvage and data is None:
         raise EmpirobotError("--salvage needs --data DIR (the folder of the damaged database)")
     con = console()
-    checks: list[Check] = []
-    if port is not None or camera_spec is not None:
-        config = _load_config(cell)
-        if port is not None:
-            arm = _make_arm("ssc32", config, port=port, baud=baud)
-            with stopping(arm):
-                checks += doctor_board(arm)
-        if camera_spec is not None:
-            checks += doctor_camera(make_camera(camera_spec, config=config), config)
-    if data is not None:
-
-        def confirm(question: str) -> bool:
-            if yes:
-                return True
-            con.print(escape(f"{question} [y/N] "), end="", soft_wrap=True)
-            answer = sys.stdin.readline().strip().lower()
-            return answer in ("y", "yes")
-
-        checks += doctor_data(data, salvage=salvage, confirm=confirm)
-    for c in checks:
-        mark = {True: "[green]ok  [/]", False: "[red]FAIL[/]", None: "[yellow]note[/]"}[c.ok]
-        con.print(f"{mark} {escape(c.name)}: {escape(c.detail)}", soft_wrap=True)
-    failed = [c for c in checks if c.ok is False]
-    if failed:
-        con.print(f"{len(failed)} check(s) failed")
+    config = _load_config(cell) if port is not None or camera_spec is not None else None
+    arm = None if port is None else _make_arm("ssc32", config, port=port, baud=baud)
+    camera = None if camera_spec is None else make_camera(camera_spec, config=config)
+    ask = lambda q: con.print(q, end="", soft_wrap=True, markup=False)  # noqa: E731
+    confirm = dr.ask_from(sys.stdin, ask, yes=yes)
+    checks = dr.doctor(arm, camera, config, data, salvage=salvage, confirm=confirm)
+    for line in dr.report_lines(checks):
+        con.print(line, soft_wrap=True)
+    if any(c.ok is False for c in checks):
         raise typer.Exit(1)
-    con.print("all checks passed")
-
-
-# --------------------------------------------------------------------------- calibrate
-
-
-def _jog_range(text: str | None) -> tuple[int, int] | None:
-    from empirobot.errors import EmpirobotError
-    from empirobot.robot.ssc32 import PULSE_MAX_US, PULSE_MIN_US
-
-    if text is None:
-        return None
-    try:
-        lo, hi = (int(v) for v in text.split(","))
-    except ValueError:
-        raise EmpirobotError(
-            f"--jog-range: expected LO,HI in us (e.g. 900,2100), got {text!r}"
-        ) from None
-    if not PULSE_MIN_US <= lo < hi <= PULSE_MAX_US:
-        raise EmpirobotError(
-            f"--jog-range: {lo},{hi} must satisfy {PULSE_MIN_US} <= LO < HI <= {PULSE_MAX_US}"
-        )
-    return lo, hi
 
 
 def calibrate_cmd(
@@ -291,65 +133,15 @@ def calibrate_cmd(
 ) -> None:
     """Jog each joint to 0 deg and to a second angle (+45 deg where its limits allow); record
     its centre and gain in cell.toml, keeping the file's comments."""
-    from rich.markup import escape
-
     from empirobot.config import default_cell_config
-    from empirobot.robot.calibration import calibrate_joints, calibration_fixes, write_calibration
-    from empirobot.robot.keys import LINE_END, key_reader
-    from empirobot.robot.safety import stopping
+    from empirobot.robot.calibration import calibration_session, parse_jog_range
+    from empirobot.robot.keys import key_reader
 
-    window = _jog_range(jog_range)
-    con = console()
-    if cell.exists():
-        config = _load_config(cell)
-    else:
-        config = default_cell_config()
-        con.print(f"{cell} does not exist: starting from the default cell")
+    window = parse_jog_range(jog_range)
+    config = _load_config(cell) if cell.exists() else default_cell_config()
     arm = _make_arm("ssc32", config, port=port, baud=baud)
-    if window is not None:
-        con.print(
-            f"jogging every joint within {window[0]}..{window[1]} us, beyond cell.toml's "
-            "limits as you asked: keep clear of the arm"
-        )
     with key_reader() as keys:
-        try:
-            with stopping(arm):
-                arm.open()
-                con.print(f"SSC-32 on {port}: {arm.version_}")
-                con.print("Going home first.")
-                arm.home()
-                servos = calibrate_joints(arm, config, keys, con, jog_range_us=window)
-                arm.home()
-        finally:
-            arm.close()
-        if not servos:
-            con.print(f"every joint was skipped: {cell} not changed")
-            return
-        new = config.with_servos({**config.servos, **servos})
-        fixes, arm_fixed = calibration_fixes(new)
-        apply = False
-        if fixes:
-            con.print(f"with this calibration, {escape(str(cell))} needs changes before teach:")
-            for line in fixes:
-                con.print(f"  {escape(line)}", soft_wrap=True)
-            con.print("y: make these changes too; any other key: leave them to you")
-            apply = next(k for k in keys if k != LINE_END) == "y"
-        write_calibration(cell, config, servos, arm_fixed if apply else None)
-    con.print(f"wrote the calibration of {', '.join(servos)} to {escape(str(cell))}")
-    if fixes and not apply:
-        con.print(f"change home and the limits in {escape(str(cell))} as above before teach")
-    elif fixes:
-        con.print(escape("and the changes to [arm] home_deg / limits_deg above"))
-
-
-# --------------------------------------------------------------------------- twin
-
-
-def _twin_config(cell: Path | None) -> Any:
-    """The twin's cell: `cell`, or the hobby cell ([sim] profile = "hobby")."""
-    from empirobot.config import CellConfig
-
-    return CellConfig.for_profile("hobby") if cell is None else _load_config(cell)
+        calibration_session(arm, config, cell, keys, console(), port=port, jog_range_us=window)
 
 
 def twin_cmd(
@@ -377,66 +169,12 @@ def twin_cmd(
 ) -> None:
     """A twin of the simulated cell: a fake SSC-32 on a pty drives its arm, an HTTP camera
     renders it. Pass the port and camera it prints to doctor, calibrate, teach and run."""
-    import contextlib
-    import os
-    import time
+    from empirobot.config import CellConfig
+    from empirobot.hardware.twin import Twin, twin_session
 
-    from rich.markup import escape
-
-    from empirobot.errors import EmpirobotError
-    from empirobot.hardware.twin import Twin
-
-    if episodes < 0 or teach_n < 0:
-        raise EmpirobotError("--episodes and --teach must be >= 0")
-    con = console()
-    try:
-        twin = Twin(_twin_config(cell), seed=seed, time_scale=time_scale, http_port=http_port)
-    except ValueError as exc:
-        raise EmpirobotError(str(exc)) from None
-    profile = twin.config.sim.profile
-    with twin:
-        if link is not None:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(link)
-            os.symlink(twin.port, link)
-        con.print(f"twin of the simulated cell (seed {seed}, profile {profile})")
-        con.print(f"serial port: {twin.port}" + (f" (also {link})" if link else ""))
-        con.print(f"camera: {twin.camera}")
-        try:
-            if rehearse is not None:
-                from empirobot.hardware.rehearsal import rehearse as run_rehearsal
-
-                result = run_rehearsal(
-                    twin, rehearse, episodes=episodes, teach_scenes=teach_n,
-                    say=lambda s: con.print(escape(s), soft_wrap=True),
-                )  # fmt: skip
-                con.print(
-                    f"episodes assembled by the twin's truth: {result.episodes_assembled}/"
-                    f"{result.episodes}; {result.keys} key lines typed; {result.seconds:.0f} s"
-                )
-            else:
-                con.print(
-                    f"  empirobot doctor --port {twin.port} --camera {twin.camera}\n"
-                    "Enter here: lay out a new scene (as you would move the parts); "
-                    "q or Ctrl-C: stop and report",
-                    soft_wrap=True,
-                )
-                for line in sys.stdin:
-                    if line.strip() == "q":
-                        break
-                    twin.lay_out()
-                    con.print("new scene laid out")
-                else:
-                    while not _is_tty(sys.stdin):  # no terminal (a service): serve until stopped
-                        time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            for line in twin.report().lines_text():
-                con.print(escape(line), soft_wrap=True)
-            if link is not None:
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(link)
+    config = CellConfig.for_profile("hobby") if cell is None else _load_config(cell)
+    with Twin(config, seed=seed, time_scale=time_scale, http_port=http_port) as twin:
+        twin_session(twin, console(), sys.stdin, link, rehearse, episodes, teach_n)
 
 
 GROUP = None

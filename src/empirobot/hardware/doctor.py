@@ -1,12 +1,15 @@
 """`empirobot doctor`'s checks: the board, the camera and the data folder, each a list of
 `Check` (name, ok: True / False / None for a note, detail) that says what is wrong and what
 to do. The board check moves only the base, 3 deg, within its limits, and back.
+`report_lines` renders the checks for the console; `ask_from` is the salvage's question
+put to a person on a stream.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TextIO
 
 
 @dataclass(frozen=True)
@@ -19,8 +22,16 @@ class Check:
 
 
 def doctor_board(arm: Any) -> list[Check]:
-    """Board checks: version, servo pulses, a small safe move of the base and back."""
+    """Board checks: version, servo pulses, a small safe move of the base and back (a
+    Ctrl-C or a signal meanwhile sends STOP to the arm, empirobot.robot.safety)."""
 
+    from empirobot.robot.safety import stopping
+
+    with stopping(arm):
+        return _board_checks(arm)
+
+
+def _board_checks(arm: Any) -> list[Check]:
     from empirobot.config import JOINTS
     from empirobot.errors import EmpirobotError
 
@@ -161,3 +172,47 @@ def _free_name(path: Any) -> Any:
 def _salvage_detail(result: Any, dst: Any) -> str:
     text = "\n      ".join(result.lines)
     return f"{dst}\n      {text}\n      (move it to experience.sqlite3 to use it)"
+
+
+def doctor(
+    arm: Any, camera: Any, config: Any, data: Any, *, salvage: bool = False, confirm: Any = None
+) -> list[Check]:
+    """The checks asked for: the board of `arm`, the frames of `camera`, the data folder
+    `data` (each skipped when None; see doctor_board, doctor_camera, doctor_data)."""
+    checks: list[Check] = []
+    if arm is not None:
+        checks += doctor_board(arm)
+    if camera is not None:
+        checks += doctor_camera(camera, config)
+    if data is not None:
+        checks += doctor_data(data, salvage=salvage, confirm=confirm)
+    return checks
+
+
+MARKS = {True: "[green]ok  [/]", False: "[red]FAIL[/]", None: "[yellow]note[/]"}
+
+
+def report_lines(checks: list[Check]) -> list[str]:
+    """One line (rich markup, the texts escaped) per check, ok / FAIL / note, then the
+    verdict: how many failed, or "all checks passed"."""
+    from rich.markup import escape
+
+    lines = [f"{MARKS[c.ok]} {escape(c.name)}: {escape(c.detail)}" for c in checks]
+    failed = sum(c.ok is False for c in checks)
+    return [*lines, f"{failed} check(s) failed" if failed else "all checks passed"]
+
+
+def ask_from(
+    stream: TextIO, prompt: Callable[[str], None], *, yes: bool = False
+) -> Callable[[str], bool]:
+    """A `confirm(question) -> bool` for doctor_data: `prompt` shows the question and
+    " [y/N] ", a line read from `stream` answers it (y or yes; the end of input is no);
+    with `yes`, True without asking."""
+
+    def confirm(question: str) -> bool:
+        if yes:
+            return True
+        prompt(f"{question} [y/N] ")
+        return stream.readline().strip().lower() in ("y", "yes")
+
+    return confirm

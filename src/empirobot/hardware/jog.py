@@ -1,10 +1,10 @@
-"""The jog screen: a person moves the arm with keys, sees the parts, records poses.
+"""The jog screen: a person moves the arm with keys and sees the parts.
 
-`TeachState` is what the screen shows; `teach_keys` applies one key to it (moving the arm
-within its limits); `teach_screen` draws it (rich). `JogTeacher` is that person as the
-learning robot's Teacher (empirobot.robot.interfaces) for `run --teacher` on a real arm.
-`look` / `record` / `write_rows` are `empirobot teach`'s: look at the parts from home and
-append the taught poses to a CSV.
+`TeachState` is what the screen shows; `teach_keys` applies one jog key to it (moving the
+arm within its limits); `teach_screen` draws it (rich); `key_loop` feeds keys to a step
+and redraws the screen (live on a terminal, printed after each scripted line otherwise).
+`JogTeacher` is that person as the learning robot's Teacher (empirobot.robot.interfaces)
+for `run --teacher` on a real arm; `empirobot teach` is empirobot.hardware.teach_session.
 
 Keys: 1-4 choose the joint (or < >), + - step it, f / v / c fine (1 deg), very fine
 (0.2 deg) or coarse (5 deg) steps, g the gripper, h home (and look), q quit.
@@ -12,7 +12,8 @@ Keys: 1-4 choose the joint (or < >), + - step it, f / v / c fine (1 deg), very f
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import contextlib
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,23 +28,6 @@ TEACH_KEYS = (
 JOG_KEYS = (
     "1-4 joint  +/- step  f/v/c fine/very fine/coarse  g gripper\n"
     "Enter (or {confirm}) this is the pose  h home  q quit"
-)
-CSV_COLUMNS = (
-    "part",
-    "look",
-    "kx_px",
-    "ky_px",
-    "theta_deg",
-    "heading_deg",
-    "area_px",
-    "q_base_deg",
-    "q_shoulder_deg",
-    "q_elbow_deg",
-    "q_wrist_deg",
-    "pulse_base_us",
-    "pulse_shoulder_us",
-    "pulse_elbow_us",
-    "pulse_wrist_us",
 )
 
 
@@ -90,7 +74,9 @@ class TeachState:
     look: int = 0
     threshold: int = 128
     parts: dict[str, Any] = field(default_factory=dict)
-    rows: list[dict[str, Any]] = field(default_factory=list)
+    taught: int = 0  # examples written this session
+    grasp: Any = None  # this look's grasp of A (a teach_session.Shown), until b: the place
+    scene_taught: bool = False  # this look's scene is written: lay out a new one, then h
     message: str = ""
 
     @property
@@ -146,8 +132,12 @@ def teach_screen(
             f"{b.heading_deg:.1f}",
             f"{b.area:.0f}",
         )
-    n_a = sum(r["part"] == "A" for r in state.rows)
-    n_b = sum(r["part"] == "B" for r in state.rows)
+    if state.scene_taught:
+        now = "this scene is taught: lay out a new one, then h"
+    elif state.grasp is not None:
+        now = f"grasp of A at {_deg(state.grasp.q)} deg: now the place on B (b)"
+    else:
+        now = "show the grasp of A (a), then the place on B (b)"
     seen = (
         f"parts seen at home (look {state.look}, threshold {state.threshold})"
         if state.parts
@@ -159,94 +149,28 @@ def teach_screen(
             seen,
             parts,
             "",
-            f"recorded {n_a} grasp(s) of A, {n_b} placement(s) on B -> {out}",
+            f"taught {state.taught} example(s) -> {out}",
+            f"now: {now}",
         ]
     lines += [f"last: {state.message}", "", "keys: " + keys.replace("\n", "\n      ")]
     body = Group(*lines)
     return Panel(body, title=title, expand=False)
 
 
-def write_rows(path: Path, rows: list[dict[str, Any]], existing: str) -> None:
-    import csv
-    import io
-
-    from empirobot.modelfile import atomic_write_text
-
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
-    if not existing:
-        writer.writeheader()
-    for r in rows:
-        writer.writerow(r)
-    atomic_write_text(path, existing + buf.getvalue())
-
-
-def read_existing(path: Path) -> str:
-    from empirobot.errors import EmpirobotError
-
-    if not path.exists():
-        return ""
-    text = path.read_text(encoding="utf-8")
-    header = text.splitlines()[0] if text else ""
-    if text and header != ",".join(CSV_COLUMNS):
-        raise EmpirobotError(
-            f"{path}: not a taught-poses file of empirobot teach (header {header[:60]!r}); "
-            "choose another --out"
-        )
-    return text if text.endswith("\n") or not text else text + "\n"
-
-
-def look(state: TeachState, arm: Any, camera: Any, config: Any) -> None:
-    from empirobot.vision import perceive
-
-    arm.home()
-    state.q = arm.joints()
-    state.gripper_closed = False
-    frame = camera.capture()
-    p = config.perception
-    percept = perceive(frame, threshold=p.threshold, object_is=p.object_is)
-    state.threshold = int(percept.threshold)
-    state.parts = parts_of(percept)
-    state.look += 1
-    names = ", ".join(state.parts) or "nothing"
-    state.message = f"home; look {state.look}: saw {names}"
-
-
-def record(state: TeachState, arm: Any, part: str) -> str:
+def _deg(q: Any) -> list[float]:
     import numpy as np
 
-    b = state.parts.get(part)
-    if b is None:
-        return f"no part {part} seen in look {state.look}: press h to look again"
-    q = np.asarray(arm.joints(), dtype=float)
-    pulses = arm_pulses(arm) or [""] * 4
-    row = {
-        "part": part,
-        "look": state.look,
-        "kx_px": f"{b.kx:.3f}",
-        "ky_px": f"{b.ky:.3f}",
-        "theta_deg": f"{b.theta_deg:.3f}",
-        "heading_deg": f"{b.heading_deg:.3f}",
-        "area_px": f"{b.area:.0f}",
-    }
-    from empirobot.config import JOINTS
-
-    for name, a, pw in zip(JOINTS, q, pulses, strict=True):
-        row[f"q_{name}_deg"] = f"{a:.2f}"
-        row[f"pulse_{name}_us"] = pw
-    state.rows.append(row)
-    what = "grasp of A" if part == "A" else "placement on B"
-    return f"recorded {what} at {np.round(q, 1).tolist()} deg"
+    return np.round(np.asarray(q, dtype=float), 1).tolist()
 
 
-def teach_keys(state: TeachState, key: str, arm: Any, camera: Any, config: Any, save: Any) -> bool:
-    """Apply one key to the teach session; returns False on quit."""
+def teach_keys(state: TeachState, key: str, arm: Any) -> bool:
+    """Apply one jog key (joint, step, size, gripper, q) to `state`, moving `arm`; returns
+    False on quit. A refused move is said on the `last:` line (state.message)."""
     import numpy as np
 
     from empirobot.config import JOINTS
-    from empirobot.errors import EmpirobotError
 
-    try:
+    with refusals(state, arm):
         if key in "1234" and key:
             state.joint = int(key) - 1
             state.message = f"joint {key} ({JOINTS[state.joint]})"
@@ -272,24 +196,28 @@ def teach_keys(state: TeachState, key: str, arm: Any, camera: Any, config: Any, 
             arm.grip(not state.gripper_closed)
             state.gripper_closed = not state.gripper_closed
             state.message = "gripper " + ("closed" if state.gripper_closed else "opened")
-        elif key == "h":
-            look(state, arm, camera, config)
-        elif key in ("a", "b"):
-            state.message = record(state, arm, key.upper())
-            if state.message.startswith("recorded"):
-                save()
         elif key in ("q", "\x04"):
             return False
         elif key in ("\n", " "):
             pass
         else:
             state.message = f"unknown key {key!r}"
+    return True
+
+
+@contextlib.contextmanager
+def refusals(state: TeachState, arm: Any) -> Iterator[None]:
+    """A move or a look the arm or the camera refuses (an EmpirobotError, a ValueError)
+    goes on the `last:` line and the session goes on; a machine fault ends it."""
+    from empirobot.errors import EmpirobotError
+
+    try:
+        yield
     except (EmpirobotError, ValueError) as exc:
         if is_machine_fault(exc):
             raise
         state.message = f"refused: {exc}"
         state.q = arm.joints()
-    return True
 
 
 class TeachingAbandoned(Exception):
@@ -331,36 +259,51 @@ class JogTeacher:
         def screen() -> Any:
             return teach_screen(state, arm, title, keys=JOG_KEYS.format(confirm=confirm))
 
-        def step(key: str) -> bool | None:  # True: confirmed
+        def step(key: str) -> bool:  # False: confirmed
             if key in ("\n", confirm):
-                return True
+                return False
             if key == "q":
                 raise TeachingAbandoned(f"the teacher quit while asked to {what}")
             if key == "h":
                 arm.home()
                 state.q = arm.joints()
                 state.message = "home"
-                return None
-            if key in ("a", "b"):
+            elif key in ("a", "b"):
                 state.message = f"press {confirm} or Enter to confirm ({what})"
-                return None
-            teach_keys(state, key, arm, None, None, lambda: None)
-            return None
+            else:
+                teach_keys(state, key, arm)
+            return True
 
         with stopping(arm):
-            if self.live:
-                from rich.live import Live
-
-                with Live(screen(), console=self.con, auto_refresh=False) as live:
-                    for key in self.keys:
-                        if step(key):
-                            break
-                        live.update(screen(), refresh=True)
-            else:
-                self.con.print(screen())
-                for key in self.keys:
-                    if key == LINE_END:
-                        self.con.print(screen())
-                    elif step(key):
-                        break
+            key_loop(self.keys, step, screen, self.con, live=self.live)
         return np.asarray(arm.joints(), dtype=float)
+
+
+def key_loop(
+    keys: Iterable[str],
+    step: Callable[[str], bool],
+    screen: Callable[[], Any],
+    con: Any,
+    *,
+    live: bool,
+    redraw: tuple[str, ...] = (LINE_END,),
+) -> None:
+    """Feed `keys` to `step` until it returns False (or the keys end), showing `screen()`
+    on the rich console `con`: with `live` (a terminal) one screen redrawn in place after
+    each key; otherwise printed once, then again at each of the `redraw` keys (the end of
+    a scripted line), which are not passed to `step`."""
+    if live:
+        from rich.live import Live
+
+        with Live(screen(), console=con, auto_refresh=False) as view:
+            for key in keys:
+                if not step(key):
+                    break
+                view.update(screen(), refresh=True)
+        return
+    con.print(screen())
+    for key in keys:
+        if key in redraw:
+            con.print(screen())
+        elif not step(key):
+            break

@@ -282,23 +282,23 @@ class Person:
 
         return JOINTS[j]
 
-    def teach(self, cell: Path, out: Path, poses: int) -> tuple[int, list[str]]:
-        """`empirobot teach --arm ssc32 ...`: record `poses` poses (grasp of A, place on B,
-        then a new scene, ...); returns (status, output lines)."""
+    def teach(self, cell: Path, out: Path, examples: int) -> tuple[int, list[str]]:
+        """`empirobot teach --arm ssc32 ...`: teach `examples` scenes (the grasp of A, the
+        place on B, then a new scene laid out and a new look); returns (status, output)."""
         child = self.start(
             "teach", "--arm", "ssc32", "--port", self.twin.port, "--camera", self.twin.camera,
             "--cell", str(cell), "--out", str(out),
         )  # fmt: skip
         self._screen(child)
-        for i in range(poses):
-            part = "A" if i % 2 == 0 else "B"
-            if part == "A" and i > 0:
-                self.twin.lay_out(f"teach scene {i // 2 + 1}")
+        for i in range(examples):
+            if i > 0:
+                self.twin.lay_out(f"teach scene {i + 1}")
                 self._type(child, "h")
                 self._screen(child)
-            self.jog_to(child, self._targets(part))
-            self._type(child, part.lower())
-            self._screen(child)
+            for part in ("A", "B"):
+                self.jog_to(child, self._targets(part))
+                self._type(child, part.lower())
+                self._screen(child)
         self._type(child, "q")
         return child.wait(), child.lines
 
@@ -403,7 +403,8 @@ class Rehearsal:
 
     doctor_status: int
     calibration: tuple[JointCalibration, ...]
-    taught_rows: int
+    taught_rows: int  # taught examples (scenes) teach wrote
+    taught_markers: tuple[int, int]  # of them, where the marker was seen at (grasp, place)
     run_status: int
     run_summary: str  # the run's last line ("N/M assemblies succeeded; ...")
     episodes_assembled: int  # episodes whose scene the truth saw assembled
@@ -413,19 +414,26 @@ class Rehearsal:
     seconds: float
     transcripts: dict[str, list[str]]
 
+    def summary(self) -> str:
+        """The rehearsal in one line: the episodes the truth saw assembled, keys, time."""
+        return (
+            f"episodes assembled by the twin's truth: {self.episodes_assembled}/"
+            f"{self.episodes}; {self.keys} key lines typed; {self.seconds:.0f} s"
+        )
+
 
 def rehearse(
     twin: Any,
     workdir: Path,
     *,
     calibrate: Sequence[str] = ("base", "shoulder", "elbow", "wrist"),
-    teach_poses: int = 3,
+    teach_examples: int = 2,
     teach_scenes: int = 6,
     episodes: int = 20,
     timeout_s: float = 120.0,
     say: Callable[[str], None] | None = None,
 ) -> Rehearsal:
-    """doctor, calibrate (`calibrate` joints), teach (`teach_poses` poses), run (teaches
+    """doctor, calibrate (`calibrate` joints), teach (`teach_examples` scenes), run (teaches
     `teach_scenes` scenes with --teacher, then `episodes` episodes) on a started twin, by a
     scripted Person, in `workdir` (cell.toml, taught.csv, data/ and each command's output,
     <command>.log, are written there)."""
@@ -439,7 +447,7 @@ def rehearse(
     if not cell.exists():  # the user's cell.toml: the twin's nominal cell, nothing hidden
         save_cell_config(cell, twin.config)
     try:
-        return _rehearse(person, twin, workdir, calibrate, teach_poses, teach_scenes, episodes,
+        return _rehearse(person, twin, workdir, calibrate, teach_examples, teach_scenes, episodes,
                          say, t0)  # fmt: skip
     finally:
         person.stop()
@@ -450,13 +458,14 @@ def _rehearse(
     twin: Any,
     workdir: Path,
     calibrate: Sequence[str],
-    teach_poses: int,
+    teach_examples: int,
     teach_scenes: int,
     episodes: int,
     say: Callable[[str], None],
     t0: float,
 ) -> Rehearsal:
     from empirobot.config import load_cell_config
+    from empirobot.taught import read_taught_csv
 
     cell = workdir / "cell.toml"
     status, lines = person.doctor()
@@ -475,13 +484,21 @@ def _rehearse(
                 f"{c.gain_us_per_deg:.2f} us/deg (hidden {c.hidden_gain_us_per_deg:.2f})"
             )
     taught = workdir / "taught.csv"
-    rows = 0
-    if teach_poses:
-        t_status, t_lines = person.teach(cell, taught, teach_poses)
+    rows, markers = 0, (0, 0)
+    if teach_examples:
+        t_status, t_lines = person.teach(cell, taught, teach_examples)
         if t_status != 0:
             raise RehearsalError("teach failed: " + " | ".join(t_lines[-5:]))
-        rows = max(0, len(taught.read_text(encoding="utf-8").splitlines()) - 1)
-        say(f"teach: {rows} pose(s) recorded in {taught.name}")
+        examples = read_taught_csv(taught)
+        rows = len(examples)
+        markers = (
+            sum(e.saw_grasp_marker for e in examples),
+            sum(e.saw_place_marker for e in examples),
+        )
+        say(
+            f"teach: {rows} example(s) in {taught.name}, the marker seen at {markers[0]} "
+            f"grasp(s) and {markers[1]} place(s)"
+        )
     r_status, r_lines = (0, [])
     summary = ""
     if episodes:
@@ -498,6 +515,7 @@ def _rehearse(
         doctor_status=status,
         calibration=tuple(cal),
         taught_rows=rows,
+        taught_markers=markers,
         run_status=r_status,
         run_summary=summary,
         episodes_assembled=sum(s.assembled for s in eps),

@@ -22,7 +22,8 @@ the hidden servo error bound + 1 deg, what a driver calibrated or not can be off
 outside 500..2500 us, is counted; so are moves the cell refuses (into the table), which go
 as far as they can: the arm stops where it touches the table, as a real arm would. It judges
 each scene by the cell's truth (`truth.assembled()`), which the robot never reads.
-`time_scale` < 1 runs the board's timed moves faster than real time.
+`time_scale` < 1 runs the board's timed moves faster than real time. `twin_session` is
+`empirobot twin`: the twin attended by a person at its console, or rehearsed.
 """
 
 from __future__ import annotations
@@ -31,13 +32,19 @@ import contextlib
 import math
 import threading
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from empirobot.errors import EmpirobotError
 from empirobot.robot.ssc32_emulator import FakeSSC32
 
 MAX_EXAMPLES = 10  # out-of-limit commands kept verbatim in the report
+
+
+class TwinValueError(EmpirobotError, ValueError):
+    """A bad value for the twin (a time scale, a margin, a port): one line for the user."""
 
 
 @dataclass(frozen=True)
@@ -136,11 +143,11 @@ class Twin:
 
         for name, v in (("time_scale", time_scale), ("limit_margin_deg", limit_margin_deg)):
             if v is not None and (not math.isfinite(float(v)) or float(v) < 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+                raise TwinValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if float(time_scale) <= 0:
-            raise ValueError(f"time_scale must be > 0, got {time_scale!r}")
+            raise TwinValueError(f"time_scale must be > 0, got {time_scale!r}")
         if isinstance(http_port, bool) or not 0 <= int(http_port) <= 65535:
-            raise ValueError(f"http_port must be 0..65535, got {http_port!r}")
+            raise TwinValueError(f"http_port must be 0..65535, got {http_port!r}")
         if config is None:
             from empirobot.config import CellConfig
 
@@ -179,8 +186,6 @@ class Twin:
             self._server = ThreadingHTTPServer(("127.0.0.1", self.http_port), handler)
         except OSError as exc:
             self.board.close()
-            from empirobot.errors import EmpirobotError
-
             raise EmpirobotError(
                 f"the twin's camera cannot listen on 127.0.0.1:{self.http_port}: {exc}"
             ) from None
@@ -391,3 +396,68 @@ def _handler_for(twin: Twin) -> type:
             pass  # quiet: the twin's terminal shows its own report
 
     return Handler
+
+
+def twin_session(
+    twin: Twin,
+    con: Any,
+    lines: Any,
+    link: Path | None = None,
+    rehearse_in: Path | None = None,
+    episodes: int = 20,
+    teach_scenes: int = 6,
+) -> None:
+    """`empirobot twin` on a started twin: say its port and camera on the rich console
+    `con`, then either rehearse (`rehearse_in`: empirobot.hardware.rehearsal.rehearse in
+    that folder, and its summary) or attend a person: each line of the stream `lines` lays
+    out a new scene, q stops; at its end the twin serves on while `lines` is not a
+    terminal (a service, until a signal). Ctrl-C ends either; the twin's report is said at
+    the end. With `link`, that path is made a symlink to the pty first (replacing what was
+    there) and removed last."""
+    import os
+    import time
+
+    from rich.markup import escape
+
+    from empirobot.robot.keys import is_tty
+
+    def say(text: str) -> None:
+        con.print(escape(text), soft_wrap=True)
+
+    if link is not None:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(link)
+        os.symlink(twin.port, link)
+    say(f"twin of the simulated cell (seed {twin.seed}, profile {twin.config.sim.profile})")
+    say(f"serial port: {twin.port}" + (f" (also {link})" if link else ""))
+    say(f"camera: {twin.camera}")
+    try:
+        if rehearse_in is not None:
+            from empirobot.hardware.rehearsal import rehearse
+
+            result = rehearse(
+                twin, rehearse_in, episodes=episodes, teach_scenes=teach_scenes, say=say
+            )
+            say(result.summary())
+        else:
+            say(
+                f"  empirobot doctor --port {twin.port} --camera {twin.camera}\n"
+                "Enter here: lay out a new scene (as you would move the parts); "
+                "q or Ctrl-C: stop and report"
+            )
+            for line in lines:
+                if line.strip() == "q":
+                    break
+                twin.lay_out()
+                say("new scene laid out")
+            else:
+                while not is_tty(lines):
+                    time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for line in twin.report().lines_text():
+            say(line)
+        if link is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(link)

@@ -3,12 +3,14 @@
 Every command that teaches or runs the robot (`demo`, `learn`, `run`, `sim teach`) goes
 through here:
 
-- `TaughtExample`: one taught pose, what the camera saw (A's centroid and angle, B's
+- `TaughtExample`: one taught scene, what the camera saw (A's centroid and angle, B's
   centroid, pixels and degrees in the image frame) and the joints the teacher showed
   (degrees, commanded), with where the gripper's marker was seen at the grasp and at the
   placement (pixels, NaN when not seen) and whether the robot's camera test passed.
-- One CSV format for taught examples (`TAUGHT_COLUMNS`), written by `teach`/`sim teach`
-  and read by `learn --taught`, `bpnet train` (any columns by name) and this module.
+- One CSV format for taught examples (`TAUGHT_COLUMNS`), written by `sim teach` and by
+  `empirobot teach` on a real arm, read by `learn --taught-csv`, `bpnet train` (any
+  columns by name) and this module. `TaughtExample` and the CSV live in empirobot.taught
+  (below the hardware, which writes it too) and are re-exported here.
 - A `SceneSource` lays out scene i: `SimScenes` (the simulated cell on a named seed stream,
   so taught, unseen and autonomous scenes never coincide) or `PersonScenes` (a person lays
   the parts out and presses Enter).
@@ -17,17 +19,23 @@ through here:
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
 from empirobot.errors import EmpirobotError
+from empirobot.taught import (  # noqa: F401 (re-exported: the one taught-pose format)
+    MAX_VALUE,
+    TAUGHT_COLUMNS,
+    TaughtExample,
+    append_taught_csv,
+    read_taught_csv,
+    taught_csv_text,
+    taught_rows,
+    write_taught_csv,
+)
 
 # scene-seed streams of the simulated cell
 TAUGHT, UNSEEN, AUTONOMOUS, UNKNOWN, LEARN = 1, 2, 3, 4, 5
@@ -38,140 +46,6 @@ STREAMS = {"taught": TAUGHT, "unseen": UNSEEN, "autonomous": AUTONOMOUS, "unknow
 def scene_seed(seed: int, stream: int, i: int) -> int:
     """A scene's seed from the run's seed, the stream and the index."""
     return int(np.random.SeedSequence([seed, stream, i]).generate_state(1)[0])
-
-
-@dataclass(frozen=True, eq=False)
-class TaughtExample:
-    """One taught pose (see the module docstring). ``pattern_a``/``pattern_b``: the parts'
-    80 x 80 ART-1 patterns (kept in models/robot.npz, not in the CSV); ``a_area``: A's blob
-    area, pixels."""
-
-    scene: str
-    a_kx: float
-    a_ky: float
-    a_angle_deg: float
-    b_kx: float
-    b_ky: float
-    grasp_q: np.ndarray
-    place_q: np.ndarray
-    marker_grasp_px: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
-    marker_place_px: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
-    a_area: float = float("nan")
-    assembled: bool = True
-    pattern_a: np.ndarray | None = None
-    pattern_b: np.ndarray | None = None
-
-    @property
-    def xa(self) -> np.ndarray:
-        """Net A's features (3,): Kx, Ky, angle."""
-        return np.array([self.a_kx, self.a_ky, self.a_angle_deg])
-
-    @property
-    def xb(self) -> np.ndarray:
-        """Net B's features (2,): Kx, Ky."""
-        return np.array([self.b_kx, self.b_ky])
-
-    @property
-    def saw_grasp_marker(self) -> bool:
-        return bool(np.all(np.isfinite(self.marker_grasp_px)))
-
-    @property
-    def saw_place_marker(self) -> bool:
-        return bool(np.all(np.isfinite(self.marker_place_px)))
-
-
-TAUGHT_COLUMNS: tuple[str, ...] = (
-    "scene", "a_kx", "a_ky", "a_angle_deg", "b_kx", "b_ky",
-    "grasp_th1", "grasp_th2", "grasp_th3", "grasp_th4",
-    "place_th1", "place_th2", "place_th3", "place_th4",
-    "marker_grasp_u", "marker_grasp_v", "marker_place_u", "marker_place_v",
-    "a_area", "assembled",
-)  # fmt: skip
-MAX_VALUE = 1e6  # no pixel, angle or area of a taught example is larger
-
-
-def taught_rows(examples: list[TaughtExample]) -> list[dict[str, Any]]:
-    """The CSV rows (dicts keyed by TAUGHT_COLUMNS) of ``examples``."""
-    rows = []
-    for e in examples:
-        row: dict[str, Any] = {"scene": e.scene, "a_kx": e.a_kx, "a_ky": e.a_ky}
-        row.update(a_angle_deg=e.a_angle_deg, b_kx=e.b_kx, b_ky=e.b_ky)
-        for k in range(4):
-            row[f"grasp_th{k + 1}"] = float(e.grasp_q[k])
-            row[f"place_th{k + 1}"] = float(e.place_q[k])
-        row["marker_grasp_u"], row["marker_grasp_v"] = map(float, e.marker_grasp_px)
-        row["marker_place_u"], row["marker_place_v"] = map(float, e.marker_place_px)
-        row["a_area"] = float(e.a_area)
-        row["assembled"] = int(bool(e.assembled))
-        rows.append(row)
-    return rows
-
-
-def taught_csv_text(examples: list[TaughtExample]) -> str:
-    """The CSV text of ``examples`` (header TAUGHT_COLUMNS, 4 decimals)."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(TAUGHT_COLUMNS), lineterminator="\n")
-    w.writeheader()
-    for r in taught_rows(examples):
-        w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
-
-
-def write_taught_csv(path: str | Path, examples: list[TaughtExample]) -> Path:
-    """Write ``examples`` as a taught-pose CSV, atomically."""
-    from empirobot.modelfile import atomic_write_text
-
-    return atomic_write_text(Path(path), taught_csv_text(examples))
-
-
-def read_taught_csv(path: str | Path) -> list[TaughtExample]:
-    """Read a taught-pose CSV (TAUGHT_COLUMNS, any order; marker and area columns may be
-    empty). One EmpirobotError names the file, the row and the column that is wrong."""
-    path = Path(path)
-    if not path.is_file():
-        raise EmpirobotError(f"{path}: no such file" + (" (a folder)" if path.is_dir() else ""))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise EmpirobotError(f"{path}: not a text CSV file") from None
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in TAUGHT_COLUMNS[:14] if c not in (reader.fieldnames or [])]
-    if missing:
-        raise EmpirobotError(f"{path}: not a taught-pose CSV (missing columns {missing})")
-    out = []
-    for n, row in enumerate(reader, start=2):
-
-        def num(col: str, optional: bool = False, row=row, n=n) -> float:
-            v = (row.get(col) or "").strip()
-            if v == "" and optional:
-                return float("nan")
-            try:
-                x = float(v)
-            except ValueError:
-                raise EmpirobotError(f"{path}: line {n}, {col}: not a number: {v!r}") from None
-            if not math.isfinite(x) or abs(x) > MAX_VALUE:
-                raise EmpirobotError(f"{path}: line {n}, {col}: {v} is not a finite value")
-            return x
-
-        assembled = (row.get("assembled") or "1").strip()
-        if assembled not in ("0", "1"):
-            raise EmpirobotError(f"{path}: line {n}, assembled: 0 or 1, got {assembled!r}")
-        out.append(
-            TaughtExample(
-                scene=(row.get("scene") or f"row {n - 1}").strip(),
-                a_kx=num("a_kx"), a_ky=num("a_ky"), a_angle_deg=num("a_angle_deg"),
-                b_kx=num("b_kx"), b_ky=num("b_ky"),
-                grasp_q=np.array([num(f"grasp_th{k}") for k in range(1, 5)]),
-                place_q=np.array([num(f"place_th{k}") for k in range(1, 5)]),
-                marker_grasp_px=np.array([num(f"marker_grasp_{c}", True) for c in "uv"]),
-                marker_place_px=np.array([num(f"marker_place_{c}", True) for c in "uv"]),
-                a_area=num("a_area", True),
-                assembled=assembled == "1",
-            )
-        )  # fmt: skip
-    if not out:
-        raise EmpirobotError(f"{path}: no taught poses in it")
-    return out
 
 
 # --------------------------------------------------------------------------- scenes
@@ -239,6 +113,13 @@ class ReplayTeacher:
         out = []
         for e in self.examples:
             parts = e.scene.split(":")
+            if parts[0] == "arm":
+                raise EmpirobotError(
+                    f"taught scene {e.scene!r} was taught on a real arm (empirobot teach): its "
+                    "table cannot be laid out again in the simulator; train nets on the CSV "
+                    "with `empirobot bpnet train`, or teach the arm with `empirobot run "
+                    "--teacher`"
+                )
             if len(parts) != 3 or parts[0] != "sim" or not all(p.isdigit() for p in parts[1:]):
                 raise EmpirobotError(
                     f"taught scene {e.scene!r} is not a simulated scene"

@@ -302,3 +302,82 @@ def write_calibration(path: Path, config: Any, servos: Mapping[str, Any], arm: A
     text = tomlkit.dumps(doc)
     cell_config_from_dict(tomllib.loads(text), source=str(path))  # reads back, or raises
     return atomic_write_text(path, text)
+
+
+def parse_jog_range(text: str | None) -> tuple[int, int] | None:
+    """`--jog-range LO,HI` (us) as (lo, hi), None without it; one EmpirobotError when it is
+    not two integers with PULSE_MIN_US <= LO < HI <= PULSE_MAX_US."""
+    from empirobot.robot.ssc32 import PULSE_MAX_US, PULSE_MIN_US
+
+    if text is None:
+        return None
+    try:
+        lo, hi = (int(v) for v in text.split(","))
+    except ValueError:
+        raise EmpirobotError(
+            f"--jog-range: expected LO,HI in us (e.g. 900,2100), got {text!r}"
+        ) from None
+    if not PULSE_MIN_US <= lo < hi <= PULSE_MAX_US:
+        raise EmpirobotError(
+            f"--jog-range: {lo},{hi} must satisfy {PULSE_MIN_US} <= LO < HI <= {PULSE_MAX_US}"
+        )
+    return lo, hi
+
+
+def calibration_session(
+    arm: Any,
+    config: Any,
+    cell: Path,
+    keys: Iterator[str],
+    con: Any,
+    *,
+    port: str,
+    jog_range_us: tuple[int, int] | None = None,
+) -> dict[str, Any]:
+    """`empirobot calibrate` on a made SSC32Arm (`config`: cell.toml's, or the default cell
+    when `cell` does not exist yet, which is said): open it, go home, `calibrate_joints`, home,
+    close; then, when the new calibration puts home or a limit beyond 500..2500 us
+    (`calibration_fixes`), ask whether to change them too (key y), and `write_calibration`
+    into `cell`. `con`: a rich console (what the person reads; keys from `keys`). Returns
+    the joints calibrated (nothing is written when every joint was skipped; q raises
+    CalibrationAbandoned and nothing is written)."""
+    from rich.markup import escape
+
+    from empirobot.robot.safety import stopping
+
+    where = escape(str(cell))
+    if not cell.exists():
+        con.print(f"{where} does not exist: starting from the default cell")
+    if jog_range_us is not None:
+        con.print(
+            f"jogging every joint within {jog_range_us[0]}..{jog_range_us[1]} us, beyond "
+            "cell.toml's limits as you asked: keep clear of the arm"
+        )
+    try:
+        with stopping(arm):
+            arm.open()
+            con.print(f"SSC-32 on {escape(port)}: {escape(str(arm.version_))}")
+            con.print("Going home first.")
+            arm.home()
+            servos = calibrate_joints(arm, config, keys, con, jog_range_us=jog_range_us)
+            arm.home()
+    finally:
+        arm.close()
+    if not servos:
+        con.print(f"every joint was skipped: {where} not changed")
+        return servos
+    fixes, arm_fixed = calibration_fixes(config.with_servos({**config.servos, **servos}))
+    apply = False
+    if fixes:
+        con.print(f"with this calibration, {where} needs changes before teach:")
+        for line in fixes:
+            con.print(f"  {escape(line)}", soft_wrap=True)
+        con.print("y: make these changes too; any other key: leave them to you")
+        apply = next(k for k in keys if k != LINE_END) == "y"
+    write_calibration(cell, config, servos, arm_fixed if apply else None)
+    con.print(f"wrote the calibration of {', '.join(servos)} to {where}")
+    if fixes and not apply:
+        con.print(f"change home and the limits in {where} as above before teach")
+    elif fixes:
+        con.print(escape("and the changes to [arm] home_deg / limits_deg above"))
+    return servos
