@@ -431,4 +431,4 @@ def test_teach_dashboard_shows_the_camera_and_stops_the_arm(tmp_path: Path) -> N
         proc.kill()
         raise
     text = _finished(proc, lines)
-    assert "stopped: STOP pressed on the dashboard" in text and "nothing recorded" in text
+    assert "stopped: STOP pressed on the dashboard" in text and "nothing taught" in text

@@ -56,8 +56,10 @@ def teach_cmd(
     from empirobot.hardware.teach_session import teach_session
     from empirobot.robot.keys import key_reader
     from empirobot.robot.safety import stopping
+    from empirobot.taught import check_appendable
 
     config = _load_config(cell)
+    before = check_appendable(out)  # examples in it (refused here when it is another file)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
     camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
@@ -67,7 +69,8 @@ def teach_cmd(
     with closing(arm), closing(camera), stopping(arm), watch as dash, key_reader() as keys:
         if dash is not None:  # the camera live in a page, STOP there
             arm, camera = dash.arm, dash.camera
-        n = teach_session(arm, camera, config, keys, con, out, arm_kind, port, camera_spec, live)
+        teach_session(arm, camera, config, keys, con, out, arm_kind, port, camera_spec, live)
+    n = check_appendable(out) - before  # also after STOP on the dashboard
     con.print(f"taught {n} example(s), appended to {out}" if n else "nothing taught")
 
 
