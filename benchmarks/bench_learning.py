@@ -29,7 +29,8 @@ def run(seed: int, taught: int, unseen: int, episodes: int, closed: int, profile
     )  # fmt: skip
     t0 = time.perf_counter()
     exp = Experiment(settings, config=CellConfig.for_profile(profile))
-    s = exp.run()
+    exp.run()
+    s = exp.summary()
     s["wall_seconds"] = time.perf_counter() - t0
     return s
 

@@ -143,10 +143,10 @@ def folder(tmp_path_factory, tmp_path: Path) -> Path:
 
 
 def _open(folder: Path):
-    from empirobot.commands.robot import _open_robot
+    from empirobot.learning.folder import SimFolder
 
-    robot, cell, _teacher, store = _open_robot(folder, 0, "hobby", False)
-    return robot, cell, store
+    f = SimFolder.open(folder, 0, "hobby")
+    return f.robot, f.cell, f.store
 
 
 def test_a_run_stopped_over_http_keeps_the_store_intact(folder: Path) -> None:

@@ -231,10 +231,11 @@ def test_stop_in_the_page_ends_learn_with_the_store_intact(folder: Path, tmp_pat
 
 
 def test_a_bad_token_is_refused(folder: Path) -> None:
-    from empirobot.commands.robot import _open_robot
     from empirobot.dashboard import attach
+    from empirobot.learning.folder import SimFolder
 
-    robot, _, _teacher, store = _open_robot(folder, 0, "hobby", False)
+    f = SimFolder.open(folder, 0, "hobby")
+    robot, store = f.robot, f.store
     page = _browser()
     try:
         with store, attach(robot, token="right-token", say=None) as dash:

@@ -27,31 +27,31 @@ def trained() -> Experiment:
 
 def test_learned_poses_are_reproduced(trained: Experiment) -> None:
     trained.learned_table()
-    assert trained.results["learned_max_err_deg"] < 0.1
+    assert trained.results.learned_max_err_deg < 0.1
 
 
 def test_moved_poses_stay_close(trained: Experiment) -> None:
     trained.moved_table()
-    assert trained.results["moved_summary"]["scenes"] >= 10
-    assert trained.results["moved_max_err_deg"] < 1.5
+    assert trained.results.moved_scores.scenes >= 10
+    assert trained.results.moved_max_err_deg < 1.5
 
 
 def test_parts_identified_and_unknown_rejected(trained: Experiment) -> None:
     trained.unknown_parts()
-    assert trained.results["unknown_rejected"] == 1.0
-    assert trained.results["unknown_scene_identification"] == 1.0
+    assert trained.results.unknown_rejected == 1.0
+    assert trained.results.unknown_scene_identification == 1.0
 
 
 def test_autonomous_episodes_succeed_and_fill_memory(trained: Experiment) -> None:
     trained.autonomous()
-    curve = trained.results["curve"]
-    assert curve["success"].mean() >= 0.9
+    curve = trained.results.curve
+    assert curve.success.mean() >= 0.9
     assert len(trained.robot.memory) >= 30
     r = np.array(trained.robot.memory.r)
     assert np.all((r >= 0) & (r <= 1))
-    after = trained.unseen("after", {"learned": trained._learned})["learned"]
-    assert after["assembly_success"] >= 0.95
-    assert after["mean_tool_err_mm"] < 1.5
+    after = trained.unseen("after", {"learned": trained._learned})[0]["learned"]
+    assert after.assembly_success >= 0.95
+    assert after.mean_tool_err_mm < 1.5
 
 
 class CheatingRobot(LearningRobot):

@@ -80,9 +80,10 @@ def test_wide_figures_span_the_page(tmp_path: Path) -> None:
 
 
 def test_targets_are_words() -> None:
+    from empirobot.learning.results import ExperimentResults
     from empirobot.report.robot_report import TARGETS, target_rows
 
-    rows = target_rows({})
+    rows = target_rows(ExperimentResults())
     assert len(rows) == len(TARGETS)
     for (key, *_), row in zip(TARGETS, rows, strict=True):
         assert row[0] != key and "_" not in row[0], row[0]  # never a summary key
@@ -91,13 +92,15 @@ def test_targets_are_words() -> None:
 def _taught(n: int):  # n taught poses and their learned rows (final = desired + 0.01)
     from types import SimpleNamespace
 
+    from empirobot.learning.results import LearnedRow
+
     taught, learned = [], []
     for i in range(n):
         qa, qb = np.full(4, float(i)), np.full(4, -float(i))
         taught.append(SimpleNamespace(grasp_q=qa, place_q=qb))
         fa, fb = qa + 0.01, qb - 0.02
         err = np.abs(np.stack([fa - qa, fb - qb]))
-        learned.append({"grasp_final": fa, "place_final": fb, "err": err})
+        learned.append(LearnedRow(fa, fb, err))
     return taught, learned
 
 

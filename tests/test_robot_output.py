@@ -7,10 +7,16 @@ import io
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 from rich.console import Console
 
-import empirobot.commands.robot as robot_cmd
+from empirobot.learning.results import (
+    CONTROLLERS,
+    ClosedLoopScore,
+    ExperimentResults,
+    LearnedRow,
+    Scores,
+)
+from empirobot.report.terminal import demo_results, progress_display
 
 
 def _exp(n: int = 19) -> SimpleNamespace:
@@ -22,54 +28,40 @@ def _exp(n: int = 19) -> SimpleNamespace:
         qa[0] = qb[2] = -49.99
         taught.append(SimpleNamespace(grasp_q=qa, place_q=qb))
         fa, fb = qa + 0.004, qb - 0.002
-        learned.append(
-            {"grasp_final": fa, "place_final": fb, "err": np.abs(np.stack([fa - qa, fb - qb]))}
-        )
-    stats = {
-        "max_err_deg": 13.24,
-        "mean_err_deg": 2.156,
-        "mean_tool_err_mm": 113.441,
-        "max_tool_err_mm": 130.55,
-        "grasp_success": 0.95,
-        "assembly_success": 0.4,
-        "scenes": 500,
-    }
-    results = {
-        "taught": taught,
-        "learned_rows": learned,
-        "moved_summary": stats,
-        "paper_nets_moved": stats,
-    }
-    summary = {k: dict(stats) for k in robot_cmd_keys()}
-    summary.update(learned_max_err_deg=0.01065, moved_max_err_deg=2.833, seconds=88.1)
-    summary.update(identification_accuracy=1.0, unknown_rejected=1.0)
+        learned.append(LearnedRow(fa, fb, np.abs(np.stack([fa - qa, fb - qb]))))
+    stats = Scores(
+        max_err_deg=13.24,
+        mean_err_deg=2.156,
+        mean_tool_err_mm=113.441,
+        max_tool_err_mm=130.55,
+        mean_grasp_err_mm=110.4,
+        mean_place_err_mm=116.5,
+        grasp_success=0.95,
+        assembly_success=0.4,
+        scenes=500,
+        no_joints=0,
+    )
+    results = ExperimentResults(taught=taught, learned=learned, learned_max_err_deg=0.01065)
+    for name in CONTROLLERS:
+        setattr(results, name, stats)
+    results.moved_scores = results.paper_nets_moved = stats
+    results.closed_loop = ClosedLoopScore(100, 0.95, 0.96, 0.99, 1.2)
+    results.identification_accuracy = results.unknown_rejected = 1.0
+    results.seconds = 88.1
     settings = SimpleNamespace(moved_mm=3.0, moved_deg=3.0)
-    return SimpleNamespace(results=results, settings=settings, summary=summary)
+    return SimpleNamespace(results=results, settings=settings)
 
 
-def robot_cmd_keys() -> list[str]:
-    return [
-        "unseen_before",
-        "unseen_after",
-        "geometric_calibrated",
-        "geometric_nominal",
-        "geometric_true",
-        "paper_nets",
-        "closed_loop",
-    ]
-
-
-def _printed(monkeypatch: pytest.MonkeyPatch, width: int) -> str:
+def _printed(width: int) -> str:
     out = io.StringIO()
     con = Console(file=out, width=width, highlight=False, color_system=None)
-    monkeypatch.setattr(robot_cmd, "console", lambda stderr=False: con)
-    exp = _exp()
-    robot_cmd._print_results(exp, exp.summary)
+    for renderable in demo_results(_exp()):
+        con.print(renderable)
     return out.getvalue()
 
 
-def test_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = _printed(monkeypatch, 80)
+def test_tables_fit_80_columns() -> None:
+    text = _printed(80)
     lines = text.splitlines()
     assert max(len(line) for line in lines) <= 80
     assert "…" not in text  # no cell cut short
@@ -84,17 +76,16 @@ def test_tables_fit_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     assert "calibrated" in head and "true" in head  # one-line headers on the bottom line
 
 
-def test_the_guard_sees_a_wrapped_cell(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_guard_sees_a_wrapped_cell() -> None:
     """The same output at 60 columns is cut: the test above would catch it."""
-    text = _printed(monkeypatch, 60)
+    text = _printed(60)
     assert "…" in text or max(len(x) for x in text.splitlines()) > 60
 
 
-def test_piped_progress_is_plain_lines(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_piped_progress_is_plain_lines() -> None:
     out = io.StringIO()
     con = Console(file=out, width=80, highlight=False)  # a file: not a terminal
-    monkeypatch.setattr(robot_cmd, "console", lambda stderr=False: con)
-    bar, tick = robot_cmd._progress_bar()
+    bar, tick = progress_display(con)
     with bar:
         for i in range(1, 101):
             tick("unseen_after", i, 100, "success 99.0%")

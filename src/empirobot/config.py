@@ -298,6 +298,14 @@ class CellConfig:
             return cls()
         raise ConfigError(f"profile: 'hobby' or 'benign', got {profile!r}")
 
+    def with_engine(self, engine: str | None) -> CellConfig:
+        """A copy on another simulated cell's engine, "simple" or "mujoco" (None: this one)."""
+        if engine is None:
+            return self
+        if engine not in ("simple", "mujoco"):
+            raise ConfigError(f"the cell's engine: 'simple' or 'mujoco', got {engine!r}")
+        return replace(self, sim=replace(self.sim, engine=engine))
+
     def assembly_window_mm(self) -> float:
         """How far (mm) A's grasp point may land from B's centre and still assemble: a round
         hole's clearance (the hobby cell), else the tolerance rule (the benign cell)."""

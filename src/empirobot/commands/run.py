@@ -28,23 +28,6 @@ from empirobot.commands.hardware import (
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
 
 
-def _episode_line(i: int, r: Any) -> str:
-    def phase(name: str, ph: Any) -> str:
-        if ph is None:
-            return f"{name} -"
-        fix = f", corrected in {ph.servo_moves} move(s)" if ph.corrected else ""
-        return (
-            f"{name} {ph.chosen.source} r={ph.chosen.reliability:.2f} "
-            f"err {ph.error_before_px:.1f} -> {ph.error_after_px:.1f} px{fix}"
-            + ("" if ph.ok else " FAILED")
-        )
-
-    from rich.markup import escape
-
-    verdict = "[green]A on B[/]" if r.success else f"[red]failed[/] ({escape(r.note)})"
-    return f"episode {i}: {verdict}; {phase('grasp', r.grasp)}; {phase('place', r.place)}"
-
-
 def run_cmd(
     arm_kind: ArmOpt = "sim",
     port: PortOpt = None,
@@ -74,22 +57,19 @@ def run_cmd(
     from empirobot.commands.serve import dashboard_session
     from empirobot.errors import EmpirobotError, RunStopped
     from empirobot.hardware.jog import JogTeacher, TeachingAbandoned
-    from empirobot.learning.robot import LearningRobot
-    from empirobot.learning.teaching import (
-        AUTONOMOUS,
-        TAUGHT,
-        NoMoreScenes,
-        PersonScenes,
-        SimScenes,
-        run_episodes,
-        teach,
+    from empirobot.learning.folder import (
+        EpisodeTally,
+        ensure_folder,
+        open_robot,
+        person_scenes,
+        teach_first,
     )
+    from empirobot.learning.teaching import AUTONOMOUS, TAUGHT, SimScenes, run_episodes
+    from empirobot.report.terminal import episode_line
     from empirobot.robot.keys import key_reader
     from empirobot.robot.safety import stopping
-    from empirobot.store import ExperienceStore
+    from empirobot.store import DataFolderLock, ExperienceStore
 
-    if episodes < 0 or teach_n < 0:
-        raise EmpirobotError("--episodes and --teach must be >= 0")
     if cell is None and (data / "cell.toml").exists():
         cell = data / "cell.toml"
     config = _load_config(cell)
@@ -98,36 +78,29 @@ def run_cmd(
     camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
     real = arm_kind != "sim"
     con = console()
-    tty = _is_tty(sys.stdin) and con.is_terminal
-    successes = done = 0
+    tally = EpisodeTally()
     try:
-        with stopping(arm), ExperienceStore(data / "experience.sqlite3") as store:
-            opener = getattr(arm, "open", None)
-            if callable(opener):
-                opener()
-            robot = LearningRobot(arm, camera, config, store=store, data_dir=data)
-            if (data / "models" / "robot.npz").exists():
-                robot.load(data)
+        ensure_folder(data, "--data")
+        with (
+            stopping(arm),
+            DataFolderLock(data),
+            ExperienceStore(data / "experience.sqlite3") as store,
+        ):
+            getattr(arm, "open", lambda: None)()
+            robot = open_robot(arm, camera, config, data, store)
+            if robot.trained:
                 con.print(
                     f"continuing from {escape(str(data))}: {len(robot.memory)} memory entries"
                 )
             dash = dashboard_session(robot, data, dashboard, dashboard_host, dashboard_port, False)
             with key_reader() as keys, dash:
+                tty = _is_tty(sys.stdin) and con.is_terminal
                 show = JogTeacher(robot.arm, keys, con, live=tty) if real else sim.teacher
 
-                def ask(message: str) -> bool:
-                    con.print(message)
-                    for key in keys:
-                        if key == "q":
-                            return False
-                        if key == "\n":
-                            return True
-                    return False
-
                 def scenes(stream: int, label: str) -> Any:
-                    if not real:
-                        return SimScenes(sim, seed, stream=stream)
-                    return PersonScenes(ask, label=lambda i: f"{label} {i + 1}")
+                    if real:
+                        return person_scenes(keys, con.print, label)
+                    return SimScenes(sim, seed, stream=stream)
 
                 if not robot.trained:
                     if real and not teacher:
@@ -135,41 +108,34 @@ def run_cmd(
                             f"nothing learned yet in {data}: run with --teacher to show "
                             f"{teach_n} scenes first"
                         )
-                    if teach_n < 2:
-                        raise EmpirobotError("--teach: the nets need at least 2 taught scenes")
 
                     def taught(what: str, i: int, n: int) -> None:
                         ok = robot.taught[-1].assembled
-                        said = "ok" if ok else "the camera test failed"
-                        con.print(f"taught scene {i}/{n}: {said}")
+                        con.print(
+                            f"taught scene {i}/{n}: {'ok' if ok else 'the camera test failed'}"
+                        )
 
-                    where = scenes(TAUGHT, "teaching scene")
-                    try:
-                        teach(robot, show, where, teach_n, progress=taught)
-                    except NoMoreScenes:
-                        raise EmpirobotError("teaching stopped before the robot learned") from None
+                    teach_first(robot, show, scenes(TAUGHT, "teaching scene"), teach_n, taught)
                     con.print(f"trained on {teach_n} taught scenes")
                 start = store.count("episodes")  # new scenes after a restart
-                runs = run_episodes(
-                    robot, scenes(AUTONOMOUS, "episode"), episodes, start=start,
-                    teacher=show if teacher else None,
-                )  # fmt: skip
-                for i, result in enumerate(runs):
-                    done += 1
-                    successes += bool(result.success)
-                    con.print(_episode_line(i + 1, result), soft_wrap=True)
+                where = scenes(AUTONOMOUS, "episode")
+                shown = show if teacher else None
+                for result in run_episodes(robot, where, episodes, start=start, teacher=shown):
+                    tally.add(result, robot.px_per_mm())
+                    con.print(episode_line(tally.done, result), soft_wrap=True)
             robot.save(data)
             arm.home()
     except TeachingAbandoned as exc:
         raise EmpirobotError(str(exc)) from None
     except RunStopped:  # STOP on the dashboard: the arm was stopped where it was
-        con.print(f"{successes}/{done} assemblies succeeded before STOP")
+        con.print(f"{tally.successes}/{tally.done} assemblies succeeded before STOP")
         return
     finally:
         arm.close()
         camera.close()
     con.print(
-        f"{successes}/{done} assemblies succeeded; what was learned is in {escape(str(data))}"
+        f"{tally.successes}/{tally.done} assemblies succeeded; what was learned is in"
+        f" {escape(str(data))}"
     )
 
 

@@ -28,6 +28,16 @@ from empirobot.control.geometric import GeometricController
 from empirobot.control.neurovision import NeuroVisionController, features_a, features_b
 from empirobot.errors import EmpirobotError
 from empirobot.learning.ports import ports
+from empirobot.learning.results import (
+    CalibrationFit,
+    ClosedLoopScore,
+    ExperimentResults,
+    LearnedRow,
+    LearningCurve,
+    MovedRow,
+    Scores,
+    summarize,
+)
 from empirobot.learning.robot import LearningRobot, RobotSettings
 from empirobot.learning.scene import Scene
 from empirobot.learning.teaching import (
@@ -73,28 +83,6 @@ class SceneScore:
     assembled: bool
 
 
-def summarize(scores: list[SceneScore]) -> dict[str, float]:
-    """Max and mean joint error (deg), mean and max tool error (mm), grasp and assembly
-    success rates over scenes; ``no_joints`` counts scenes where the controller gave no
-    joints (parts not identified, or no solution): failures, left out of the errors."""
-    if not scores:
-        return {}
-    je = np.stack([s.joint_err_deg for s in scores])
-    te = np.stack([s.tool_err_mm for s in scores])
-    return {
-        "max_err_deg": float(np.nanmax(je)),
-        "mean_err_deg": float(np.nanmean(je)),
-        "mean_tool_err_mm": float(np.nanmean(te)),
-        "max_tool_err_mm": float(np.nanmax(te)),
-        "mean_grasp_err_mm": float(np.nanmean(te[:, 0])),
-        "mean_place_err_mm": float(np.nanmean(te[:, 1])),
-        "grasp_success": float(np.mean([s.grasped for s in scores])),
-        "assembly_success": float(np.mean([s.assembled for s in scores])),
-        "scenes": len(scores),
-        "no_joints": int(sum(bool(np.all(np.isnan(s.tool_err_mm))) for s in scores)),
-    }
-
-
 Controller = Callable[[Scene], tuple[np.ndarray, np.ndarray]]
 
 
@@ -107,7 +95,7 @@ class Experiment:
     progress: Callable[[str, int, int], None] | None = None
     cell: SimCell = field(init=False)
     robot: LearningRobot = field(init=False)
-    results: dict[str, Any] = field(default_factory=dict, init=False)
+    results: ExperimentResults = field(default_factory=ExperimentResults, init=False)
     taught_poses: list[dict[str, PartPose]] = field(default_factory=list, init=False)
     taught_seeds: list[int] = field(default_factory=list, init=False)
     paper_nets: NeuroVisionController | None = field(default=None, init=False)
@@ -145,7 +133,7 @@ class Experiment:
         for sd in self.taught_seeds:  # evaluation only: where the parts truly were
             self.cell.reset(sd)
             self.taught_poses.append(self.cell.truth.poses)
-        self.results["taught"] = taught
+        self.results.taught = taught
         self.calibration_poses = [
             TaughtPose(e.a_kx, e.a_ky, e.a_angle_deg, e.b_kx, e.b_ky, e.grasp_q, e.place_q)
             for e in taught
@@ -164,7 +152,7 @@ class Experiment:
             self.paper_nets = NeuroVisionController(geometry=self.config.arm, paper=True)
             self.paper_nets.fit(*self.robot._taught_arrays())
         self._tick("train", 2, 2)
-        self.results["train_seconds"] = time.perf_counter() - t0
+        self.results.train_seconds = time.perf_counter() - t0
 
     def score_scene(self, controller: Controller, scene: Scene) -> SceneScore:
         """Open-loop score of one controller's joints on the cell's current scene: joint
@@ -236,7 +224,7 @@ class Experiment:
                 return False
         return True
 
-    def learned_table(self) -> dict[str, Any]:
+    def learned_table(self) -> list[LearnedRow]:
         """Step 3a: Table 3, the learned poses: desired vs the nets' final joints."""
         rows = []
         for i, (sd, poses) in enumerate(zip(self.taught_seeds, self.taught_poses, strict=True)):
@@ -244,20 +232,14 @@ class Experiment:
             self.cell.camera.capture()  # the taught frame; score on a fresh one
             scene = self.robot.see(self.cell.camera.capture())
             qa, qb = self._learned(scene)
-            t = self.results["taught"][i]
-            rows.append(
-                {
-                    "grasp_final": qa,
-                    "place_final": qb,
-                    "err": np.abs(np.stack([qa - t.grasp_q, qb - t.place_q])),
-                }
-            )
-        errs = np.stack([r["err"] for r in rows])
-        self.results["learned_rows"] = rows
-        self.results["learned_max_err_deg"] = float(errs.max())
-        return self.results
+            t = self.results.taught[i]
+            err = np.abs(np.stack([qa - t.grasp_q, qb - t.place_q]))
+            rows.append(LearnedRow(grasp_final=qa, place_final=qb, err=err))
+        self.results.learned = rows
+        self.results.learned_max_err_deg = float(np.stack([r.err for r in rows]).max())
+        return rows
 
-    def moved_table(self) -> dict[str, Any]:
+    def moved_table(self) -> Scores | None:
         """Step 3b: Tables 4-5, the taught poses moved slightly (``moved_mm`` in a seeded
         direction and A turned by up to ``moved_deg``); desired = the exact joints."""
         rng = np.random.default_rng(scene_seed(self.settings.seed, TAUGHT, 10_000))
@@ -284,21 +266,20 @@ class Experiment:
             exact_a = self.cell.truth.grasp_target_joints()
             sc = self.score_scene(self._learned, scene)
             scores.append(sc)
-            rows.append({"grasp_desired": exact_a, "err": sc.joint_err_deg})
+            rows.append(MovedRow(grasp_desired=exact_a, err=sc.joint_err_deg))
             if self.paper_nets is not None:
                 self.cell.reset(sd, poses=moved)
                 paper_scores.append(self.score_scene(self._paper, scene))
-        self.results["moved"] = rows
-        self.results["moved_refused"] = refused
-        self.results["moved_summary"] = summarize(scores)
-        if paper_scores:
-            self.results["paper_nets_moved"] = summarize(paper_scores)
-        self.results["moved_max_err_deg"] = summarize(scores).get("max_err_deg", float("nan"))
-        return self.results
+        r = self.results
+        r.moved, r.moved_refused = rows, refused
+        r.moved_scores, r.paper_nets_moved = summarize(scores), summarize(paper_scores)
+        return r.moved_scores
 
-    def unseen(self, key: str, controllers: dict[str, Controller]) -> dict[str, dict[str, float]]:
+    def unseen(
+        self, key: str, controllers: dict[str, Controller]
+    ) -> tuple[dict[str, Scores | None], float]:
         """Steps 3c/4: each controller on the same ``n_unseen`` random scenes; returns the
-        `summarize` of each, and stores the identification accuracy as ``<key>_identification``."""
+        `Scores` of each, and the share of scenes with A and B identified."""
         s = self.settings
         scores: dict[str, list[SceneScore]] = {k: [] for k in controllers}
         ident = []
@@ -315,10 +296,9 @@ class Experiment:
                     continue
                 scores[name].append(self.score_scene(ctrl, scene))
             self._tick(key, i + 1, s.n_unseen)
-        self.results[f"{key}_identification"] = float(np.mean(ident))
-        return {name: summarize(scores[name]) for name in controllers}
+        return {name: summarize(scores[name]) for name in controllers}, float(np.mean(ident))
 
-    def unknown_parts(self) -> dict[str, Any]:
+    def unknown_parts(self) -> float:
         """Scenes with the unknown part C beside A and B: C must be rejected."""
         s = self.settings
         rejected, ident = [], []
@@ -332,11 +312,11 @@ class Experiment:
             )
             rejected.append(nearest.name is None)
             ident.append(self._identified(scene))
-        self.results["unknown_rejected"] = float(np.mean(rejected))
-        self.results["unknown_scene_identification"] = float(np.mean(ident))
-        return self.results
+        self.results.unknown_rejected = float(np.mean(rejected))
+        self.results.unknown_scene_identification = float(np.mean(ident))
+        return self.results.unknown_rejected
 
-    def autonomous(self) -> dict[str, Any]:
+    def autonomous(self) -> LearningCurve:
         """Step 5: autonomous episodes; the learning curve scored on the truth."""
         s = self.settings
         curve: dict[str, list[float]] = {
@@ -378,11 +358,11 @@ class Experiment:
         finally:
             del arm.move
         self.robot.retrain(full=True)  # consolidate: the nets from scratch on all it learned
-        self.results["curve"] = {k: np.array(v) for k, v in curve.items()}
-        self.results["memory_entries"] = len(self.robot.memory)
-        return self.results
+        self.results.curve = LearningCurve(**{k: np.array(v) for k, v in curve.items()})
+        self.results.memory_entries = len(self.robot.memory)
+        return self.results.curve
 
-    def closed_loop(self) -> dict[str, Any]:
+    def closed_loop(self) -> ClosedLoopScore:
         """The robot as it really runs (camera checks, visual servoing, learning on) on the
         first ``n_closed_loop`` unseen scenes, judged by the truth: the share truly
         assembled, and how far A's grasp point came to rest from B's centre (mm)."""
@@ -396,16 +376,15 @@ class Experiment:
             if "A" in self.cell.truth.poses:
                 err.append(self.cell.truth.assembly_error_mm())
             self._tick("closed loop", i + 1, s.n_closed_loop)
-        out = {
-            "scenes": len(ok),
-            "assembly_success": float(np.mean(ok)) if ok else float("nan"),
-            "camera_says_assembled": float(np.mean(seen_ok)) if seen_ok else float("nan"),
-            "camera_agrees": float(np.mean(np.array(ok) == np.array(seen_ok)))
-            if ok
-            else float("nan"),
-            "mean_assembly_err_mm": float(np.mean(err)) if err else float("nan"),
-        }
-        self.results["closed_loop"] = out
+        nan = float("nan")
+        out = ClosedLoopScore(
+            scenes=len(ok),
+            assembly_success=float(np.mean(ok)) if ok else nan,
+            camera_says_assembled=float(np.mean(seen_ok)) if seen_ok else nan,
+            camera_agrees=float(np.mean(np.array(ok) == np.array(seen_ok))) if ok else nan,
+            mean_assembly_err_mm=float(np.mean(err)) if err else nan,
+        )
+        self.results.closed_loop = out
         return out
 
     def controllers(self) -> dict[str, Controller]:
@@ -420,7 +399,7 @@ class Experiment:
         )
         paper = {"paper_nets": self._paper} if self.paper_nets is not None else {}
         cal = calibrate(self.calibration_poses, cfg)
-        self.results["calibration"] = {"rms_mm": cal.rms_mm, "seconds": cal.seconds}
+        self.results.calibration = CalibrationFit(rms_mm=cal.rms_mm, seconds=cal.seconds)
         calibrated = CalibratedController(cal, cfg)
         exact = {}
         if cfg.sim.profile == "hobby":  # the limit: the true camera and the whole true arm
@@ -451,80 +430,52 @@ class Experiment:
             ),
         }
 
-    def run(self) -> dict[str, Any]:
-        """All steps; returns the summary (see `summary`)."""
+    def run(self) -> ExperimentResults:
+        """All steps; returns their results (`summary` gives summary.json's numbers)."""
         t0 = time.perf_counter()
         self.teach()
         self.train()
         self.learned_table()
         self.moved_table()
-        before = self.unseen("unseen_before", self.controllers())
-        self.results["unseen_before"] = before.pop("learned")
-        self.results.update(before)
+        r = self.results
+        before, r.identification_accuracy = self.unseen("unseen_before", self.controllers())
+        r.unseen_before = before.pop("learned")
+        for name, scores in before.items():  # paper_nets and the geometric baselines
+            setattr(r, name, scores)
         self.unknown_parts()
         self.autonomous()
-        after = self.unseen("unseen_after", {"learned": self._learned})
-        self.results["unseen_after"] = after["learned"]
+        after, r.identification_after = self.unseen("unseen_after", {"learned": self._learned})
+        r.unseen_after = after["learned"]
         self.closed_loop()
-        self.results["seconds"] = time.perf_counter() - t0
-        return self.summary()
+        r.scenes_refused = self.cell.refused_layouts()
+        r.seconds = time.perf_counter() - t0
+        return r
+
+    def scene_frames(self) -> dict[str, np.ndarray]:
+        """The first taught scene as the camera sees it ("frame", BGR) and its binary image
+        with each blob's outline, centroid and axis ("fig2", the paper's Fig. 2)."""
+        from empirobot.vision.draw import draw_blobs
+
+        self.cell.reset(self.taught_seeds[0])
+        frame = self.cell.camera.capture()
+        percept = self.robot.perceive(frame)
+        return {"frame": frame, "fig2": draw_blobs(percept.binary, percept)}
 
     def summary(self) -> dict[str, Any]:
-        """The numbers of summary.json."""
-        r = self.results
-        keys = (
-            "unseen_before",
-            "unseen_after",
-            "geometric_calibrated",
-            "geometric_nominal",
-            "geometric_true",
-            "paper_nets",
-            "paper_nets_moved",
-            "closed_loop",
-        )
-        out: dict[str, Any] = {k: r.get(k) for k in keys}
-        out.update(
-            learned_max_err_deg=r.get("learned_max_err_deg"),
-            moved_max_err_deg=r.get("moved_max_err_deg"),
-            identification_accuracy=r.get("unseen_before_identification"),
-            unknown_rejected=r.get("unknown_rejected"),
-            autonomous_success=float(np.mean(r["curve"]["success"])) if "curve" in r else None,
-            autonomous_assembled=float(np.mean(r["curve"]["assembled"])) if "curve" in r else None,
-            learner_vs_calibrated=_ratio(r, "unseen_after", "geometric_calibrated"),
-            curve_ends=_curve_ends(r.get("curve")),
-            learner_vs_calibrated_before=_ratio(r, "unseen_before", "geometric_calibrated"),
-            memory_entries=r.get("memory_entries"),
-            profile=self.config.sim.profile,
-            teacher="oracle" if self.settings.oracle_teacher else "person",
-            calibration=r.get("calibration"),
-            moved_refused=r.get("moved_refused"),
-            scenes_refused=self.cell.refused_layouts(),
-            seconds=r.get("seconds"),
-            seed=self.settings.seed,
-            settings=asdict(self.settings),
-        )
-        return out
-
-
-def _curve_ends(curve: dict[str, np.ndarray] | None, n: int = 25) -> dict[str, float] | None:
-    """The learning curve's first and last ``n`` episodes: share corrected, share
-    assembled, mean first-choice grasp error (mm)."""
-    if not curve or len(curve["success"]) == 0:
-        return None
-    out = {}
-    for end, sl in (("first", slice(0, n)), ("last", slice(-n, None))):
-        out[f"{end}_corrected"] = float(np.mean(curve["corrected"][sl]))
-        out[f"{end}_assembled"] = float(np.mean(curve["assembled"][sl]))
-        out[f"{end}_grasp_err_mm"] = float(np.nanmean(curve["tool_err_mm"][sl]))
-    return out
-
-
-def _ratio(results: dict[str, Any], a: str, b: str) -> float | None:
-    """Mean open-loop tool error of ``a`` over that of ``b`` (None when either is missing)."""
-    x, y = results.get(a) or {}, results.get(b) or {}
-    if not x.get("mean_tool_err_mm") or not y.get("mean_tool_err_mm"):
-        return None
-    return float(x["mean_tool_err_mm"] / y["mean_tool_err_mm"])
+        """The numbers of summary.json: the results (`ExperimentResults.summary`), the
+        cell's profile, the teacher, the seed and the settings."""
+        out = self.results.summary()
+        tail = {k: out.pop(k) for k in ("calibration", "moved_refused", "scenes_refused")}
+        seconds = out.pop("seconds")
+        return {
+            **out,
+            "profile": self.config.sim.profile,
+            "teacher": "oracle" if self.settings.oracle_teacher else "person",
+            **tail,
+            "seconds": seconds,
+            "seed": self.settings.seed,
+            "settings": asdict(self.settings),
+        }
 
 
 def _failed() -> SceneScore:

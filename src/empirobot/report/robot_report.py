@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from empirobot.datasets import paper_rows
+from empirobot.learning.results import ExperimentResults, LearnedRow
 from empirobot.report.figures import (
     image_png,
     learning_curve_png,
@@ -18,7 +19,8 @@ from empirobot.report.figures import (
 )
 from empirobot.report.html import Figure, Section, Table
 
-#: The demo's targets: (summary key path, words, comparison, target, the paper's figure).
+#: The demo's targets: (`ExperimentResults.value` path, words, comparison, target, the
+#: paper's figure).
 TARGETS: tuple[tuple[str, str, str, float, str], ...] = (
     ("learned_max_err_deg", "learned poses, max joint error (deg)", "<=", 0.1, "about 1 deg"),
     ("moved_max_err_deg", "moved poses, max joint error (deg)", "<=", 1.0, "up to 5 deg"),
@@ -30,21 +32,11 @@ TARGETS: tuple[tuple[str, str, str, float, str], ...] = (
 )
 
 
-def lookup(summary: dict[str, Any], path: str) -> float | None:
-    """A value of the summary by dotted path ("unseen_after.max_err_deg")."""
-    v: Any = summary
-    for k in path.split("."):
-        if not isinstance(v, dict) or k not in v:
-            return None
-        v = v[k]
-    return None if v is None else float(v)
-
-
-def target_rows(summary: dict[str, Any]) -> list[list[str]]:
+def target_rows(results: ExperimentResults) -> list[list[str]]:
     """Rows (what, target, empirobot, paper, met?) of the targets table."""
     rows = []
     for key, words, op, target, paper in TARGETS:
-        v = lookup(summary, key)
+        v = results.value(key)
         met = v is not None and (v <= target if op == "<=" else v >= target)
         rows.append(
             [
@@ -104,14 +96,14 @@ class PoseRow:
         return None if pe is None else self.err - pe
 
 
-def table3_rows(taught: list[Any], learned: list[dict[str, Any]]) -> list[PoseRow]:
+def table3_rows(taught: list[Any], learned: list[LearnedRow]) -> list[PoseRow]:
     """Table 3 row by row: each taught pose's A and B, with the paper's published row of
     the same number beside it (the paper published rows 1, 2, 3, 18 and 19)."""
     paper = paper_rows()
     out = []
     for i, (t, lr) in enumerate(zip(taught, learned, strict=False)):
         for k, (part, desired, final) in enumerate(
-            (("A", t.grasp_q, lr["grasp_final"]), ("B", t.place_q, lr["place_final"]))
+            (("A", t.grasp_q, lr.grasp_final), ("B", t.place_q, lr.place_final))
         ):
             pr = paper[part]
             j = pr.rows.index(i + 1) if i + 1 in pr.rows else None
@@ -121,7 +113,7 @@ def table3_rows(taught: list[Any], learned: list[dict[str, Any]]) -> list[PoseRo
                     part,
                     np.asarray(desired, dtype=float),
                     np.asarray(final, dtype=float),
-                    float(np.asarray(lr["err"])[k].max()),
+                    float(np.asarray(lr.err)[k].max()),
                     None if j is None else pr.desired[j],
                     None if j is None else pr.final[j],
                 )
@@ -146,7 +138,7 @@ STAT_ROWS = (
 )
 
 
-def comparison_table(summary: dict[str, Any]) -> Table:
+def comparison_table(results: ExperimentResults) -> Table:
     """The unseen-scene statistics of every controller side by side."""
     cols = [
         ("paper nets", "paper_nets"),
@@ -158,8 +150,8 @@ def comparison_table(summary: dict[str, Any]) -> Table:
     ]
     rows = []
     for label, key, digits in STAT_ROWS:
-        rows.append([label] + [fmt((summary.get(c) or {}).get(key), digits) for _, c in cols])
-    n = (summary.get("unseen_before") or {}).get("scenes", 0)
+        rows.append([label] + [fmt(_stat(results, c, key), digits) for _, c in cols])
+    n = results.unseen_before.scenes if results.unseen_before is not None else 0
     return Table(
         ["open loop"] + [c for c, _ in cols],
         rows,
@@ -167,12 +159,16 @@ def comparison_table(summary: dict[str, Any]) -> Table:
     )
 
 
-def taught_sections(
-    exp: Any, summary: dict[str, Any], taught: list[Any], learned: list[dict[str, Any]]
-) -> list[Section]:
+def _stat(results: ExperimentResults, controller: str, name: str) -> Any:
+    scores = results.scores(controller)
+    return None if scores is None else getattr(scores, name)
+
+
+def taught_sections(exp: Any) -> list[Section]:
     """Tables 1-2 (the taught poses) and Table 3 (learned poses), empirobot and the paper
     side by side, row by row where the paper published the row."""
     paper = paper_rows()
+    taught, learned = exp.results.taught, exp.results.learned
 
     def prow(part: str, n: int) -> int | None:
         rows = paper[part].rows
@@ -241,7 +237,7 @@ def taught_sections(
     paper_errs = [r.paper_err for r in rows3 if r.paper_err is not None]
     ours_on_paper_rows = [r.err for r in rows3 if r.paper_err is not None]
     lead = (
-        f"Max joint error: empirobot {summary.get('learned_max_err_deg') or 0:.1e} deg over"
+        f"Max joint error: empirobot {exp.results.learned_max_err_deg or 0:.1e} deg over"
         f" all {len(taught)} poses"
     )
     if paper_errs:
@@ -283,22 +279,21 @@ def taught_sections(
     return [t12, t3]
 
 
-def _closed_loop_text(summary: dict[str, Any]) -> str:
-    c = summary.get("closed_loop") or {}
-    if not c.get("scenes"):
+def _closed_loop_text(results: ExperimentResults) -> str:
+    c = results.closed_loop
+    if c is None or not c.scenes:
         return ""
     return (
         f"As the robot really runs (camera checks, visual servoing, still learning), on the"
-        f" first {c['scenes']} of these scenes: {fmt(100 * c['assembly_success'], 1)} %"
+        f" first {c.scenes} of these scenes: {fmt(100 * c.assembly_success, 1)} %"
         f" assembled (judged by the cell's truth), A's grasp point at rest"
-        f" {fmt(c.get('mean_assembly_err_mm'), 2)} mm from B's centre on average; its own"
-        f" camera test agreed with the truth in {fmt(100 * c['camera_agrees'], 1)} %."
+        f" {fmt(c.mean_assembly_err_mm, 2)} mm from B's centre on average; its own"
+        f" camera test agreed with the truth in {fmt(100 * c.camera_agrees, 1)} %."
     )
 
 
-def _refused_text(summary: dict[str, Any]) -> str:
-    moved = summary.get("moved_refused") or []
-    layouts = summary.get("scenes_refused") or {}
+def _refused_text(results: ExperimentResults) -> str:
+    moved, layouts = results.moved_refused, results.scenes_refused
     parts = [f"{n} x {why}" for why, n in sorted(layouts.items(), key=lambda kv: -kv[1])]
     out = (
         f"Scenes refused: {len(moved)} of the moved taught scenes"
@@ -310,19 +305,16 @@ def _refused_text(summary: dict[str, Any]) -> str:
     return out
 
 
-def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> list[Section]:
-    """The report's sections for a finished `Experiment`; ``frames`` holds "frame" (a
-    camera frame) and "fig2" (the binary image with blobs drawn)."""
-    r = exp.results
+def demo_sections(exp: Any, frames: dict[str, Any]) -> list[Section]:
+    """The report's sections for a finished `Experiment` (its typed ``results``);
+    ``frames`` holds "frame" (a camera frame) and "fig2" (the binary image with blobs)."""
+    r: ExperimentResults = exp.results
     secs = []
     secs.append(
         Section(
             "Targets",
-            [
-                f"Seed {summary.get('seed')}; the whole demo took"
-                f" {fmt(summary.get('seconds'), 1)} s."
-            ],
-            [Table(["what", "target", "empirobot", "paper", "met"], target_rows(summary))],
+            [f"Seed {exp.settings.seed}; the whole demo took {fmt(r.seconds, 1)} s."],
+            [Table(["what", "target", "empirobot", "paper", "met"], target_rows(r))],
         )
     )
     secs.append(
@@ -338,18 +330,17 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             ],
         )
     )
-    taught = r.get("taught", [])
-    secs.extend(taught_sections(exp, summary, taught, r.get("learned_rows", [])))
-    ms = r.get("moved_summary", {})
+    secs.extend(taught_sections(exp))
+    ms = r.moved_scores
     secs.append(
         Section(
             "Tables 4-5: poses moved slightly",
             [
                 f"Each taught scene with its parts moved {exp.settings.moved_mm:g} mm and A turned"
                 f" up to {exp.settings.moved_deg:g} deg: max joint error"
-                f" {fmt(ms.get('max_err_deg'), 3)} deg, mean"
-                f" {fmt(ms.get('mean_err_deg'), 3)} deg, mean tool error"
-                f" {fmt(ms.get('mean_tool_err_mm'), 3)} mm (the paper: up to 5 deg)."
+                f" {fmt(ms and ms.max_err_deg, 3)} deg, mean"
+                f" {fmt(ms and ms.mean_err_deg, 3)} deg, mean tool error"
+                f" {fmt(ms and ms.mean_tool_err_mm, 3)} mm (the paper: up to 5 deg)."
             ],
         )
     )
@@ -365,21 +356,21 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
                 " gains, link lengths: what a user would do instead of learning), with the"
                 " nominal calibration of cell.toml, and with the cell's hidden truth (the limit,"
                 " which no user has).",
-                _closed_loop_text(summary),
-                _refused_text(summary),
+                _closed_loop_text(r),
+                _refused_text(r),
             ],
-            [comparison_table(summary)],
+            [comparison_table(r)],
         )
     )
-    curve = r.get("curve")
+    curve = r.curve
     if curve is not None:
         secs.append(
             Section(
                 "Autonomous learning",
                 [
-                    f"{len(curve['success'])} episodes with no teacher: the robot tests each phase"
+                    f"{len(curve.success)} episodes with no teacher: the robot tests each phase"
                     " with the camera, corrects a miss by visual servoing (rule 4), and retrains"
-                    f" its nets; {summary.get('memory_entries')} outputs in the memory of"
+                    f" its nets; {r.memory_entries} outputs in the memory of"
                     " reliabilities.",
                     "Left: assembly success and the share of episodes that needed a correction;"
                     " right: the tool error of the output rule 1 chose, before any correction;"
@@ -387,11 +378,7 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
                 ],
                 figures=[
                     Figure(
-                        learning_curve_png(
-                            curve.get("assembled", curve["success"]),
-                            curve["tool_err_mm"],
-                            curve["corrected"],
-                        ),
+                        learning_curve_png(curve.assembled, curve.tool_err_mm, curve.corrected),
                         "learning curve",  # figures/learning-curve.png (the README's picture)
                         wide=True,
                     )
@@ -404,8 +391,8 @@ def demo_sections(exp: Any, summary: dict[str, Any], frames: dict[str, Any]) -> 
             "ART-1 templates (Fig. 4)",
             [
                 f"One ART-1 network per part, vigilance {exp.robot.identifier.vigilance:g};"
-                f" identification accuracy {fmt(summary.get('identification_accuracy'), 3)},"
-                f" unknown part rejected {fmt(summary.get('unknown_rejected'), 3)}.",
+                f" identification accuracy {fmt(r.identification_accuracy, 3)},"
+                f" unknown part rejected {fmt(r.unknown_rejected, 3)}.",
                 *template_notes(tmpl),
             ],
             figures=[Figure(templates_png(tmpl), "learned templates")],
