@@ -81,11 +81,11 @@ def test_every_seed_option_refuses_a_negative_seed() -> None:
         assert r.exit_code == 2 and "greater than or equal to 0" in r.output, (name, r.output)
 
 
-def test_error_line_maps_user_errors_and_keeps_bugs() -> None:
+def test_user_message_maps_user_errors_and_keeps_bugs() -> None:
     import errno
 
-    from empirobot.commands._common import error_line
     from empirobot.errors import EmpirobotError
+    from empirobot.errors import user_message as error_line
 
     assert error_line(EmpirobotError("x: bad")) == ("error: x: bad", 1)
     full = OSError(errno.ENOSPC, "No space left on device", "/data/e.sqlite3")

@@ -54,7 +54,7 @@ register_all(app)
 
 def main() -> None:
     """Console entry point. Every command already maps user errors (`register_all`); an
-    error raised around them (while the app starts) goes through the same `error_line`."""
+    error raised around them (while the app starts) goes through the same `user_message`."""
     from empirobot.commands._common import echo_error
 
     try:

@@ -41,6 +41,7 @@ US_PER_DEG_RANGE = (2.0, 50.0)  # a hobby servo: about 2000 us / 180 deg = 11.1
 MAX_CAMERA_SIDE_PX = 8192
 MAX_CAMERA_PIXELS = 50_000_000  # the same limit as image files (vision.image_io)
 MAX_CONFIG_BYTES = 1_000_000
+ENGINES: tuple[str, ...] = ("simple", "mujoco")  # the simulated cell's (empirobot.sim.engines)
 
 
 class ConfigError(EmpirobotError):
@@ -302,8 +303,8 @@ class CellConfig:
         """A copy on another simulated cell's engine, "simple" or "mujoco" (None: this one)."""
         if engine is None:
             return self
-        if engine not in ("simple", "mujoco"):
-            raise ConfigError(f"the cell's engine: 'simple' or 'mujoco', got {engine!r}")
+        if engine not in ENGINES:
+            raise ConfigError(f"the cell's engine: one of {', '.join(ENGINES)}, got {engine!r}")
         return replace(self, sim=replace(self.sim, engine=engine))
 
     def assembly_window_mm(self) -> float:
@@ -454,7 +455,7 @@ def validate_cell_config(cfg: CellConfig) -> None:
                 raise ConfigError(f"sim.profile: 'hobby' or 'benign', got {v!r}")
             continue
         if name == "engine":
-            if v not in ("simple", "mujoco"):
+            if v not in ENGINES:
                 raise ConfigError(f"sim.engine: 'simple' or 'mujoco', got {v!r}")
             continue
         _check_number(f"sim.{name}", v, nonneg=name != "a_yaw_centre_deg")

@@ -11,6 +11,10 @@ Two kinds matter to the learning loop (rule 3 of the paper's empirical control):
   the machine or the user's word, never evidence about the output. It ends the run.
 """
 
+from __future__ import annotations
+
+import errno
+
 
 class EmpirobotError(Exception):
     """A problem the user can fix; the message names what was wrong."""
@@ -33,3 +37,24 @@ class NotFittedError(EmpirobotError, RuntimeError, AttributeError):
     AttributeError too, so `hasattr` on a learned attribute such as `templates_` is False,
     as in scikit-learn; `empirobot.nets.bpnet.NotFittedError` and
     `empirobot.nets.art1.NotFittedError` are this class."""
+
+
+def user_message(exc: BaseException) -> tuple[str, int] | None:
+    """The one line for stderr and the exit code for an error the user can fix (an
+    EmpirobotError 1, an OSError such as a full disk or a read-only folder 1, out of memory
+    1, Ctrl-C 130, a closed pipe 141 and no line), or None for a bug (which keeps its
+    traceback)."""
+    if isinstance(exc, EmpirobotError):
+        return f"error: {exc}", 1
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted", 130
+    if isinstance(exc, MemoryError):
+        return "error: out of memory: an input or an option is too large for this machine", 1
+    if isinstance(exc, BrokenPipeError):
+        return "", 141  # the reader of our output went away (e.g. `| head`): say nothing
+    if isinstance(exc, OSError):
+        name = errno.errorcode.get(exc.errno or 0, "")
+        where = f"{exc.filename}: " if exc.filename else ""
+        text = exc.strerror or str(exc) or type(exc).__name__
+        return f"error: {where}{text}{f' ({name})' if name else ''}", 1
+    return None

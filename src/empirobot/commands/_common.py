@@ -1,9 +1,8 @@
 """What every command module shares: the one error mapping, the shared option types,
 consoles and a progress bar.
 
-Errors: `error_line` is the one place that turns an error the user can fix into one line
-and an exit code (an `EmpirobotError` 1, an OSError such as a full disk or a read-only
-folder 1, out of memory 1, Ctrl-C 130); anything else is a bug and keeps its traceback.
+Errors: `empirobot.errors.user_message` is the one place that turns an error the user can
+fix into one line and an exit code; anything else is a bug and keeps its traceback.
 `register_all` (empirobot.commands) runs every command inside `mapped_errors`.
 
 Options are declared one way: ``name: Annotated[type, typer.Option(...)] = default``, with
@@ -13,7 +12,6 @@ number, a grey threshold).
 
 from __future__ import annotations
 
-import errno
 import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -21,6 +19,8 @@ from functools import wraps
 from typing import Annotated, Any, TypeVar
 
 import typer
+
+from empirobot.errors import user_message
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -31,31 +31,10 @@ MAX_SEED = 2**31 - 1
 # ----------------------------------------------------------------------------- errors
 
 
-def error_line(exc: BaseException) -> tuple[str, int] | None:
-    """The one line for stderr and the exit code for an error the user can fix, or None
-    for a bug (which keeps its traceback)."""
-    from empirobot.errors import EmpirobotError
-
-    if isinstance(exc, EmpirobotError):
-        return f"error: {exc}", 1
-    if isinstance(exc, KeyboardInterrupt):
-        return "interrupted", 130
-    if isinstance(exc, MemoryError):
-        return "error: out of memory: an input or an option is too large for this machine", 1
-    if isinstance(exc, BrokenPipeError):
-        return "", 141  # the reader of our output went away (e.g. `| head`): say nothing
-    if isinstance(exc, OSError):
-        name = errno.errorcode.get(exc.errno or 0, "")
-        where = f"{exc.filename}: " if exc.filename else ""
-        text = exc.strerror or str(exc) or type(exc).__name__
-        return f"error: {where}{text}{f' ({name})' if name else ''}", 1
-    return None
-
-
 def echo_error(exc: BaseException) -> int | None:
-    """Print `error_line`'s line for ``exc`` on stderr and return its exit code; None for
+    """Print `user_message`'s line for ``exc`` on stderr and return its exit code; None for
     a bug (the caller re-raises it, traceback and all)."""
-    mapped = error_line(exc)
+    mapped = user_message(exc)
     if mapped is None:
         return None
     line, code = mapped
@@ -66,7 +45,7 @@ def echo_error(exc: BaseException) -> int | None:
 
 @contextmanager
 def mapped_errors() -> Iterator[None]:
-    """Run a command: an error the user can fix ends it with `error_line`'s line and code."""
+    """Run a command: an error the user can fix ends it with `user_message`'s line and code."""
     try:
         yield
     except (Exception, KeyboardInterrupt) as exc:

@@ -55,24 +55,13 @@ def snapshot(
     ] = "simple",
 ) -> None:
     """Write one camera frame of a simulated scene as an image."""
-    import numpy as np
-
-    from empirobot.errors import EmpirobotError
     from empirobot.modelfile import check_output_path
-    from empirobot.sim.engines import make_cell
+    from empirobot.sim.engines import snapshot as frame_of
     from empirobot.vision.image_io import IMAGE_SUFFIXES, write_image
 
     check_output_path(out, suffixes=IMAGE_SUFFIXES, inputs=(config,), option="--out")
-    if pose not in ("home", "grasp", "place"):
-        raise EmpirobotError(f"--pose must be home, grasp or place, got {pose!r}")
-    cell = make_cell(_config(config), seed, engine=cell_engine, with_c=with_c)
-    if pose in ("grasp", "place"):
-        cell.arm.move(cell.teacher.grasp_joints("A"))
-    if pose == "place":
-        cell.arm.grip(True)
-        cell.arm.move(cell.arm.joints() + np.array([0.0, -8.0, -8.0, 16.0]))  # lift A first
-        cell.arm.move(cell.teacher.place_joints("B"))
-    write_image(out, cell.camera.capture())
+    frame = frame_of(_config(config), seed, engine=cell_engine, pose=pose, with_c=with_c)
+    write_image(out, frame)
     console().print(f"wrote {out} (seed {seed}, arm {pose})")
 
 
@@ -116,22 +105,13 @@ def teach(
     gripper's marker was, and the robot's camera test of each taught assembly (the taught
     pose CSV that `learn --taught-csv` and `bpnet train` read)."""
     from empirobot.config import CellConfig
-    from empirobot.errors import EmpirobotError
-    from empirobot.learning.ports import ports
-    from empirobot.learning.robot import LearningRobot
-    from empirobot.learning.teaching import SimScenes, spread_scenes, teach, write_taught_csv
+    from empirobot.learning.folder import teach_on_sim
+    from empirobot.learning.teaching import write_taught_csv
     from empirobot.modelfile import check_output_path
-    from empirobot.sim.cell import SimCell
 
     check_output_path(out, suffixes=(".csv",), inputs=(config,), option="--out")
-    if config is None and profile not in ("hobby", "benign"):
-        raise EmpirobotError(f"--profile must be hobby or benign, got {profile!r}")
     cfg = _config(config) if config is not None else CellConfig.for_profile(profile)
-    cell = SimCell(cfg, seed=seed, teacher_error_mm=0.0 if oracle else None)
-    arm, camera, teacher = ports(cell)
-    robot = LearningRobot(arm, camera, cfg)
-    scenes = SimScenes(cell, seed, seeds=spread_scenes(cell, seed, poses, max(400, 2 * poses)))
-    taught = teach(robot, teacher, scenes, poses, train=False)
+    taught = teach_on_sim(cfg, seed, poses, oracle)
     write_taught_csv(out, taught)
     ok = sum(e.assembled for e in taught)
     console().print(f"wrote {out}: {len(taught)} taught poses, {ok} passed the camera test")

@@ -215,3 +215,18 @@ class SimFolder:
             yield tally
         self.robot.retrain(full=True)  # consolidate what the run learned
         self.robot.save(self.data)
+
+
+def teach_on_sim(
+    config: CellConfig, seed: int, n: int, oracle: bool = False
+) -> list[TaughtExample]:
+    """``n`` examples taught on the simulated cell of ``seed`` by its person-like teacher
+    (``oracle``: the perfect one), on scenes spread over the work space, each with the
+    robot's camera test of the taught assembly (`empirobot sim teach`); nothing trained."""
+    from empirobot.sim.cell import SimCell
+
+    cell = SimCell(config, seed=seed, teacher_error_mm=0.0 if oracle else None)
+    arm, camera, teacher = ports(cell)
+    robot = LearningRobot(arm, camera, config)
+    scenes = SimScenes(cell, seed, seeds=spread_scenes(cell, seed, n, max(400, 2 * n)))
+    return teach(robot, teacher, scenes, n, train=False)

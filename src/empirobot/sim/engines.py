@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from empirobot.config import CellConfig
-from empirobot.errors import EmpirobotError
+import numpy as np
 
-ENGINES: tuple[str, ...] = ("simple", "mujoco")
+from empirobot.config import ENGINES, CellConfig
+from empirobot.errors import EmpirobotError
 
 
 class UnknownEngine(EmpirobotError):
@@ -40,3 +40,28 @@ def make_cell(
     from empirobot.sim.cell import SimCell
 
     return SimCell(config, seed, **kw)
+
+
+POSES: tuple[str, ...] = ("home", "grasp", "place")
+
+
+def snapshot(
+    config: CellConfig | None,
+    seed: int,
+    *,
+    engine: str = "simple",
+    pose: str = "home",
+    with_c: bool = False,
+) -> np.ndarray:
+    """One camera frame (BGR) of the scene of ``seed`` with the arm at ``pose``: home, at
+    the teacher's grasp of A, or holding A at its place on B (lifted on the way)."""
+    if pose not in POSES:
+        raise EmpirobotError(f"--pose must be home, grasp or place, got {pose!r}")
+    cell = make_cell(config, seed, engine=engine, with_c=with_c)
+    if pose in ("grasp", "place"):
+        cell.arm.move(cell.teacher.grasp_joints("A"))
+    if pose == "place":
+        cell.arm.grip(True)
+        cell.arm.move(cell.arm.joints() + np.array([0.0, -8.0, -8.0, 16.0]))  # lift A first
+        cell.arm.move(cell.teacher.place_joints("B"))
+    return cell.camera.capture()
