@@ -538,8 +538,8 @@ def test_any_bytes_as_a_model_is_refused_clearly(tmp_path: Path, data: bytes) ->
 )
 @given(text=st.text(max_size=300))
 def test_any_text_as_a_csv_gives_data_or_one_clear_error(tmp_path: Path, text: str) -> None:
-    from empirobot.commands.bpnet import read_csv_columns
     from empirobot.errors import EmpirobotError
+    from empirobot.nets.columns import read_csv_columns
 
     path = tmp_path / "fuzz.csv"
     path.write_text(text, encoding="utf-8")

@@ -18,7 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from empirobot.cli import app
-from empirobot.commands.identify import binary_paths
+from empirobot.vision.files import binary_paths
 
 SAMPLE = Path(str(files("empirobot") / "data" / "sample_frame.png"))
 runner = CliRunner()

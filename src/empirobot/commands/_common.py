@@ -1,5 +1,5 @@
 """What every command module shares: the one error mapping, the shared option types,
-consoles and a progress bar.
+consoles, a progress bar and the per-file errors of a command over many files.
 
 Errors: `error_line` is the one place that turns an error the user can fix into one line
 and an exit code (an `EmpirobotError` 1, an OSError such as a full disk or a read-only
@@ -23,6 +23,7 @@ from typing import Annotated, Any, TypeVar
 import typer
 
 F = TypeVar("F", bound=Callable[..., Any])
+T = TypeVar("T")
 
 MAX_SEED = 2**31 - 1
 """Seeds are 0..MAX_SEED (scene seeds are derived from them by adding offsets)."""
@@ -180,3 +181,33 @@ def progress(description: str, total: int) -> Iterator[Callable[..., None]]:
             bar.update(task, advance=n, info=info)
 
         yield advance
+
+
+class FileErrors:
+    """The bad files of a command that goes through many (identify, art1 classify): each
+    error is printed on stderr as one line naming its file and the command goes on with the
+    others; `finish` then ends it with exit 1 ("N of M file(s) failed") if any failed."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.failed = 0
+        self.err = console(stderr=True)
+
+    def read(self, func: Callable[..., T], *args: Any, **kwargs: Any) -> T | None:
+        """``func(*args, **kwargs)``, or None once its EmpirobotError is printed."""
+        from rich.markup import escape
+
+        from empirobot.errors import EmpirobotError
+
+        try:
+            return func(*args, **kwargs)
+        except EmpirobotError as exc:
+            self.failed += 1
+            self.err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
+            return None
+
+    def finish(self) -> None:
+        """Exit 1, after saying how many files failed, if any did."""
+        if self.failed:
+            self.err.print(f"{self.failed} of {self.total} file(s) failed")
+            raise typer.Exit(1)

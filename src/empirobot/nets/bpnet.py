@@ -386,8 +386,6 @@ class BPNet:
             return DEFAULT_EPOCHS[self.optimizer]
         return int(self.epochs)
 
-    _resolved_epochs = resolved_epochs  # the old private name (commands/bpnet.py)
-
     # ----------------------------------------------------------------- layout
 
     def _shapes(self) -> list[tuple[int, int]]:

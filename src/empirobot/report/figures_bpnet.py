@@ -1,5 +1,6 @@
 """Learning-curve figure of the backprop nets: the paper's Fig. 7 (the BPnet simulator's
-error against iterations) in modern form, log loss against epoch."""
+error against iterations) in modern form, log loss against epoch; `paper_curve_png` for
+the paper's Tables 2-3 experiment, with the paper's own error level."""
 
 from __future__ import annotations
 
@@ -7,8 +8,12 @@ import io
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from empirobot.nets.table3 import PaperResult
 
 
 def learning_curve_png(
@@ -62,3 +67,15 @@ def learning_curve_png(
     finally:
         plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def paper_curve_png(result: PaperResult, path: str | os.PathLike[str]) -> Path:
+    """The learning curve of the paper's experiment (`empirobot.nets.table3`), with the
+    level of the paper's Table 3 error in the same units as a dashed line."""
+    part, net = result.rows.part, result.net
+    return learning_curve_png(
+        {f"part {part} ({net.optimizer})": net.loss_curve_},
+        path,
+        title=f"BPnet learning curve, part {part} (cf. the paper's Fig. 7)",
+        reference={"paper's Table 3 error, same units": result.paper_loss},
+    )

@@ -136,4 +136,30 @@ def perceive(
     return Percept(threshold=t, blobs=tuple(blobs), binary=binary)
 
 
-__all__ = ["MIN_ELONGATION_TO_TURN", "PATTERN_SIZE", "Blob", "Percept", "perceive"]
+def no_blobs_reason(percept: Percept, object_is: ObjectSide = "dark") -> str:
+    """Why a frame gave no blobs, from its binary image (all object, none, or specks).
+
+    >>> no_blobs_reason(Percept(128, (), np.zeros((4, 4), np.uint8)))
+    'no pixel is darker than the threshold 128'
+    """
+    side = "darker than" if object_is == "dark" else "at least as bright as"
+    share = float(percept.binary.mean()) if percept.binary.size else 0.0
+    t = percept.threshold
+    if share >= 0.999:
+        return (
+            f"every pixel is {side} the threshold {t}, so no part stands out (an all-"
+            f"{'dark' if object_is == 'dark' else 'bright'} frame? try another --threshold)"
+        )
+    if share == 0.0:
+        return f"no pixel is {side} the threshold {t}"
+    return f"only specks {side} the threshold {t} (below --min-area)"
+
+
+__all__ = [
+    "MIN_ELONGATION_TO_TURN",
+    "PATTERN_SIZE",
+    "Blob",
+    "Percept",
+    "no_blobs_reason",
+    "perceive",
+]
