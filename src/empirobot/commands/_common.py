@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import errno
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from functools import wraps
 from typing import Annotated, Any, TypeVar
@@ -205,6 +205,13 @@ class FileErrors:
             self.failed += 1
             self.err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
             return None
+
+    def each(self, func: Callable[..., T], paths: Iterable[Any], *args: Any) -> Iterator[T]:
+        """``func(path, *args)`` for each path in turn, the failed ones left out (`read`)."""
+        for path in paths:
+            result = self.read(func, path, *args)
+            if result is not None:
+                yield result
 
     def finish(self) -> None:
         """Exit 1, after saying how many files failed, if any did."""

@@ -57,10 +57,9 @@ def train(
     check_output_path(model, suffixes=(".npz",), inputs=tuple(images), option="--model")
     net = new_art1(vigilance, L, initial, max_categories, dynamics)
     items = patterns_of(images, threshold)
-    out = console()
-    log = simulate(net, items.X, epochs, lambda p: out.print(first_pass_table(items, p)))
+    log = simulate(net, items.X, epochs, lambda p: console().print(first_pass_table(items, p)))
     net.save(model)
-    out.print(art1_summary(log, vigilance, L, model))
+    console().print(art1_summary(log, vigilance, L, model))
 
 
 def classify(
@@ -77,10 +76,8 @@ def classify(
 
     net = ART1.load(model)
     files = FileErrors(len(images))
-    found = []
-    for path in images:
-        if (frame := files.read(read_patterns, path, threshold)) is not None:
-            found.append((frame, classify_patterns(net, frame.patterns.X, model)))
+    frames = files.each(read_patterns, images, threshold)
+    found = [(f, classify_patterns(net, f.patterns.X, model)) for f in frames]
     console().print(classify_table(found))
     files.finish()
 

@@ -1,10 +1,6 @@
-"""`empirobot identify IMAGE...`: the vision front end on image files (paper section 2).
-
-For each file: its blobs and their eq. (1)-(6) features as a table, or one JSON object per
-line with --json; --save-binary draws the binary image with each blob's outline, centroid
-and principal axis (the paper's Fig. 2). A bad file is reported on stderr by name and the
-command goes on with the others; it exits 1 if any file failed.
-"""
+"""`empirobot identify IMAGE...`: the vision front end on image files (paper section 2):
+each file's blobs and their eq. (1)-(6) features (a table, or JSON lines) and its Fig. 2
+picture; a bad file is reported on stderr by name, the others go on (exit 1 if any failed)."""
 
 from __future__ import annotations
 
@@ -80,15 +76,13 @@ def identify(
     outs = binary_outputs(save_binary, images)
     kw = {"threshold": t, "object_is": object_is.value, "min_area": min_area}
     files = FileErrors(len(images))
-    out_console = console()
     for path, out in zip(images, outs, strict=True):
-        if (frame := files.read(look_at, path, save_binary=out, **kw)) is None:
-            continue
-        if as_json:
+        frame = files.read(look_at, path, save_binary=out, **kw)
+        if frame is not None and as_json:
             typer.echo(json.dumps(frame.record()))
-            continue
-        for item in frame_report(frame, out):
-            out_console.print(item, markup=False, soft_wrap=isinstance(item, str))
+        elif frame is not None:
+            for item in frame_report(frame, out):
+                console().print(item, markup=False, soft_wrap=isinstance(item, str))
     files.finish()
 
 
