@@ -7,7 +7,8 @@
 
 Modules: image_io (files), threshold (grey, Otsu, binary), blobs (connected regions),
 features (eq. 1-6), pattern (80 x 80 subfields), perceive (one frame -> Percept),
-marker (the red gripper marker), draw (Fig. 2 pictures).
+marker (the red gripper marker), draw (Fig. 2 pictures), files (image files as the identify
+and art1 commands see them).
 """
 
 from empirobot.vision.blobs import Region, find_blobs
