@@ -13,16 +13,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+import numpy as np
 
 from empirobot.errors import EmpirobotError
-
-if TYPE_CHECKING:
-    import numpy as np
-
-    from empirobot.nets.bpnet import BPNet
-    from empirobot.nets.columns import TrainingData
-    from empirobot.nets.metrics import JointErrors
+from empirobot.nets.bpnet import BPNet
+from empirobot.nets.columns import TrainingData, read_csv_columns
+from empirobot.nets.metrics import JointErrors, joint_errors
 
 MAX_LAYER_SIZE = 1000
 MAX_LAYERS = 12
@@ -30,7 +28,7 @@ MAX_LM_JACOBIAN = 25_000_000
 MAX_LM_WEIGHTS = 5_000
 """Levenberg-Marquardt keeps a Jacobian of rows x outputs x weights numbers (8 bytes each)."""
 
-Step = Callable[[int, "float | None"], None]
+Step = Callable[[int, float | None], None]
 """``step(epochs, loss)``: `epochs` more epochs are done; the last training MSE (scaled
 units), None when no epoch ran."""
 
@@ -89,8 +87,6 @@ def make_net(
     activation: str = "sigmoid",
 ) -> BPNet:
     """An unfitted BPNet from option values, its parameters checked (EmpirobotError)."""
-    from empirobot.nets.bpnet import BPNet
-
     net = BPNet(
         layers,
         activation=activation,
@@ -164,8 +160,6 @@ class FitResult:
 
 def fit_and_score(net: BPNet, data: TrainingData, step: Step | None = None) -> FitResult:
     """Train `net` on `data` and score it on the same rows (`check_size` it first)."""
-    from empirobot.nets.metrics import joint_errors
-
     seconds = fit_in_steps(
         net,
         data.X,
@@ -202,10 +196,6 @@ class Predictions:
 def predict_csv(model: Path, data: Path) -> Predictions:
     """The predictions of the net saved in `model` (by `BPNet.save`) for the rows of the
     CSV file `data`, read by the input column names the net was trained with."""
-    from empirobot.nets.bpnet import BPNet
-    from empirobot.nets.columns import read_csv_columns
-    from empirobot.nets.metrics import joint_errors
-
     net = BPNet.load(model)
     in_names = getattr(net, "input_names_", None)
     out_names = getattr(net, "output_names_", None) or [f"y{i + 1}" for i in range(net.layers[-1])]
