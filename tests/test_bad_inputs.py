@@ -415,8 +415,8 @@ CASES: dict[str, Case] = {
     "sim teach seed -3": C(
         "sim teach --seed -3 --out {out}/t.csv", "greater than or equal to 0", 2
     ),
-    "sim teach profile": C("sim teach --profile easy --out {out}/t.csv", "--profile", 1),
-    "demo profile": C("demo --profile easy --out {out}/d", "--profile", 1),
+    "sim teach profile": C("sim teach --profile easy --out {out}/t.csv", "--profile", 2),
+    "demo profile": C("demo --profile easy --out {out}/d", "--profile", 2),
     "learn taught-csv missing": C(
         "learn --data {out}/d --taught-csv {out}/nothing.csv", "no such file", 1
     ),

@@ -12,6 +12,7 @@ number, a grey threshold).
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -121,6 +122,19 @@ def finite_option(
     return Annotated[
         float, typer.Option(*names, help=help, callback=_finite_callback(flag, min, max, min_open))
     ]
+
+
+class Profile(enum.StrEnum):
+    """The simulated cell's profile (cell.toml's [sim] profile)."""
+
+    hobby = "hobby"
+    benign = "benign"
+
+
+def profile_option(help: str) -> Any:
+    """The type of a ``--profile`` option: hobby or benign (anything else is a usage error
+    naming the choices)."""
+    return Annotated[Profile, typer.Option("--profile", help=help)]
 
 
 ThresholdOption = Annotated[

@@ -8,7 +8,14 @@ from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import SeedOption, console, count_option, finite_option
+from empirobot.commands._common import (
+    Profile,
+    SeedOption,
+    console,
+    count_option,
+    finite_option,
+    profile_option,
+)
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt, dashboard_session
 
 DATA_HELP = "The robot's data folder (experience.sqlite3, models/)."
@@ -16,13 +23,9 @@ DEFAULT_OUT = Path("empirobot-out")
 DEFAULT_DATA = Path("empirobot-data")
 
 
-ProfileOpt = Annotated[
-    str,
-    typer.Option(
-        "--profile",
-        help="The simulated cell: hobby (a real hobby arm's errors, the default) or benign.",
-    ),
-]
+ProfileOpt = profile_option(
+    "The simulated cell: hobby (a real hobby arm's errors, the default) or benign."
+)
 CellOpt = Annotated[
     str | None,
     typer.Option("--cell", help="The cell's engine: simple or mujoco (physics; extra 'mujoco')."),
@@ -41,7 +44,7 @@ def demo(
     closed: count_option(
         "--closed-loop", "Unseen scenes run as the robot runs", min=0, max=100_000
     ) = 100,
-    profile: ProfileOpt = "hobby",
+    profile: ProfileOpt = Profile.hobby,
     oracle: OracleOpt = False,
     cell: CellOpt = None,
 ) -> None:
@@ -112,7 +115,7 @@ def learn(
             " row's scene is laid out again and its joints shown.",
         ),
     ] = None,
-    profile: ProfileOpt = "hobby",
+    profile: ProfileOpt = Profile.hobby,
     oracle: OracleOpt = False,
     cell: CellOpt = None,
     vigilance: finite_option(

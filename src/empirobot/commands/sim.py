@@ -18,7 +18,13 @@ from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import console, count_option, seed_option
+from empirobot.commands._common import (
+    Profile,
+    console,
+    count_option,
+    profile_option,
+    seed_option,
+)
 
 
 def _config(path: Path | None):  # -> CellConfig
@@ -96,9 +102,7 @@ def teach(
     oracle: Annotated[
         bool, typer.Option("--oracle", help="A perfect teacher instead of a person.")
     ] = False,
-    profile: Annotated[
-        str, typer.Option("--profile", help="hobby (default) or benign; --config wins.")
-    ] = "hobby",
+    profile: profile_option("hobby (default) or benign; --config wins.") = Profile.hobby,
     config: ConfigOpt = None,
 ) -> None:
     """Write taught examples: the features the robot saw, the teacher's joints, where the
