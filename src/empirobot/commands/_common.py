@@ -1,5 +1,5 @@
 """What every command module shares: the one error mapping, the shared option types,
-consoles, a progress bar and the per-file errors of a command over many files.
+consoles and the per-file errors of a command over many files.
 
 Errors: `empirobot.errors.user_message` is the one place that turns an error the user can
 fix into one line and an exit code; anything else is a bug and keeps its traceback.
@@ -152,28 +152,6 @@ def console(stderr: bool = False):  # -> rich.console.Console
     from rich.console import Console
 
     return Console(stderr=stderr, highlight=False)
-
-
-@contextmanager
-def progress(description: str, total: int) -> Iterator[Callable[..., None]]:
-    """A rich progress bar; yields `advance(n=1, **fields)`."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        console=console(stderr=True),
-        transient=False,
-    ) as bar:
-        task = bar.add_task(description, total=total, info="")
-
-        def advance(n: int = 1, info: str = "") -> None:
-            bar.update(task, advance=n, info=info)
-
-        yield advance
 
 
 class FileErrors:

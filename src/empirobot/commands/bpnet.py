@@ -3,14 +3,12 @@ Tables 2-3 experiment), with a progress bar and the learning-curve figure (Fig. 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import console, finite_option, progress, seed_option
+from empirobot.commands._common import console, finite_option, seed_option
 
 GROUP = "bpnet"
 GROUP_HELP = "The BPnet simulator: backprop nets from image features to joint angles."
@@ -28,15 +26,6 @@ ModelOutOpt = Annotated[
 PlotOpt = Annotated[
     Path | None, typer.Option("--plot", help="Write the learning curve here (.png)." + _OUT_HELP)
 ]
-
-
-@contextmanager
-def _bar(description: str, net: Any) -> Iterator[Callable[[int, float | None], None]]:
-    """A progress bar over the net's epochs showing the loss; yields the fit's step."""
-    from empirobot.report.terminal_nets import loss_info
-
-    with progress(description, total=net.resolved_epochs()) as advance:
-        yield lambda n, loss: advance(n, info=loss_info(loss))
 
 
 def train(
@@ -85,7 +74,7 @@ def train(
     sim.check_size(net, rows.n_rows)
     con = console()
     con.print(show.training_header(rows, sizes, optimizer))
-    with _bar("training", net) as step:
+    with show.loss_bar("training", net) as step:
         result = sim.fit_and_score(net, rows, step)
     con.print(show.error_table("error on the training rows", rows.output_names, result.errors))
     con.print(show.training_summary(result))
@@ -157,7 +146,7 @@ def paper(
     experiment = paper_experiment(part, optimizer, epochs, lr, momentum, seed)
     con = console()
     con.print(show.paper_header(experiment))
-    with _bar(f"part {experiment.part}", experiment.net) as step:
+    with show.loss_bar(f"part {experiment.part}", experiment.net) as step:
         result = experiment.run(step)
     for item in show.paper_report(result):
         con.print(item)

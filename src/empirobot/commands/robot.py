@@ -201,24 +201,9 @@ def report(
     Its experience, learning curve, memory of reliabilities and ART-1 templates. The
     folder is only read (it may be read-only, or in use by a running `learn`).
     """
-    from empirobot.errors import EmpirobotError
-    from empirobot.modelfile import check_output_path
-    from empirobot.nets.part_identifier import PartIdentifier
-    from empirobot.report.html import write_report
-    from empirobot.report.robot_report import data_sections
-    from empirobot.store import ExperienceStore
+    from empirobot.report.demo_files import write_folder_report
 
-    db = data / "experience.sqlite3"
-    if not db.is_file():
-        raise EmpirobotError(f"{data}: no experience.sqlite3 here; run `empirobot learn` first")
-    target = out or data / "experience-report.html"
-    check_output_path(target, suffixes=(".html",), inputs=(db,), option="--out")
-    parts = data / "models" / "parts.npz"
-    identifier = PartIdentifier.load(parts) if parts.is_file() else None
-    with ExperienceStore(db, readonly=True) as store:
-        sections = data_sections(store, identifier)
-    path = write_report(target, f"empirobot report: {data}", sections)
-    console().print(f"wrote {path}")
+    console().print(f"wrote {write_folder_report(data, out)}")
 
 
 GROUP = None

@@ -59,12 +59,12 @@ def run_cmd(
     from empirobot.hardware.jog import JogTeacher, TeachingAbandoned
     from empirobot.learning.folder import (
         EpisodeTally,
+        arm_session,
         ensure_folder,
         open_robot,
         person_scenes,
-        teach_first,
     )
-    from empirobot.learning.teaching import AUTONOMOUS, TAUGHT, SimScenes, run_episodes
+    from empirobot.learning.teaching import SimScenes
     from empirobot.report.terminal import episode_line
     from empirobot.robot.keys import key_reader
     from empirobot.robot.safety import stopping
@@ -102,25 +102,21 @@ def run_cmd(
                         return person_scenes(keys, con.print, label)
                     return SimScenes(sim, seed, stream=stream)
 
-                if not robot.trained:
-                    if real and not teacher:
-                        raise EmpirobotError(
-                            f"nothing learned yet in {data}: run with --teacher to show "
-                            f"{teach_n} scenes first"
-                        )
-
-                    def taught(what: str, i: int, n: int) -> None:
-                        ok = robot.taught[-1].assembled
-                        con.print(
-                            f"taught scene {i}/{n}: {'ok' if ok else 'the camera test failed'}"
-                        )
-
-                    teach_first(robot, show, scenes(TAUGHT, "teaching scene"), teach_n, taught)
-                    con.print(f"trained on {teach_n} taught scenes")
-                start = store.count("episodes")  # new scenes after a restart
-                where = scenes(AUTONOMOUS, "episode")
-                shown = show if teacher else None
-                for result in run_episodes(robot, where, episodes, start=start, teacher=shown):
+                if not robot.trained and real and not teacher:
+                    raise EmpirobotError(
+                        f"nothing learned yet in {data}: run with --teacher to show "
+                        f"{teach_n} scenes first"
+                    )
+                runs = arm_session(
+                    robot,
+                    show,
+                    scenes,
+                    teach_n=teach_n,
+                    episodes=episodes,
+                    correct=teacher,
+                    say=con.print,
+                )
+                for result in runs:
                     tally.add(result, robot.px_per_mm())
                     con.print(episode_line(tally.done, result), soft_wrap=True)
             robot.save(data)

@@ -18,7 +18,9 @@ from empirobot.errors import EmpirobotError
 from empirobot.learning.ports import ports
 from empirobot.learning.robot import EpisodeResult, LearningRobot, RobotSettings
 from empirobot.learning.teaching import (
+    AUTONOMOUS,
     LEARN,
+    TAUGHT,
     NoMoreScenes,
     PersonScenes,
     ReplayTeacher,
@@ -74,6 +76,34 @@ def open_robot(
     if (data / MODELS).exists():
         robot.load(data)
     return robot
+
+
+def arm_session(
+    robot: LearningRobot,
+    teacher: Any,
+    scenes: Callable[[int, str], SceneSource],
+    *,
+    teach_n: int,
+    episodes: int,
+    correct: bool,
+    say: Say,
+) -> Iterator[EpisodeResult]:
+    """`empirobot run`: teach an untrained robot ``teach_n`` scenes first (saying how each
+    taught assembly's camera test went), then ``episodes`` episodes on new scenes (after
+    those of earlier runs), the teacher correcting failed phases when ``correct``.
+    ``scenes(stream, label)`` gives the scene source of a seed stream (TAUGHT, AUTONOMOUS)."""
+    if not robot.trained:
+
+        def taught(_what: str, i: int, n: int) -> None:
+            ok = robot.taught[-1].assembled
+            say(f"taught scene {i}/{n}: {'ok' if ok else 'the camera test failed'}")
+
+        teach_first(robot, teacher, scenes(TAUGHT, "teaching scene"), teach_n, taught)
+        say(f"trained on {teach_n} taught scenes")
+    start = robot.store.count("episodes") if robot.store is not None else 0
+    shown = teacher if correct else None
+    where = scenes(AUTONOMOUS, "episode")
+    yield from run_episodes(robot, where, episodes, start=start, teacher=shown)
 
 
 def teach_first(

@@ -1,6 +1,7 @@
-"""What `empirobot demo` writes into its folder: report.html, figures/<caption>.png (each
-figure of the report, e.g. figures/learning-curve.png) and summary.json (the typed
-results of `empirobot.learning.results` as JSON)."""
+"""The report files: what `empirobot demo` writes into its folder (report.html,
+figures/<caption>.png for each figure of the report, e.g. figures/learning-curve.png, and
+summary.json, the typed results of `empirobot.learning.results` as JSON), and the HTML
+report of a robot's data folder (`empirobot report`)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from empirobot.modelfile import atomic_write_bytes, atomic_write_text
+from empirobot.errors import EmpirobotError
+from empirobot.modelfile import atomic_write_bytes, atomic_write_text, check_output_path
+from empirobot.nets.part_identifier import PartIdentifier
 from empirobot.report.html import Section, write_report
-from empirobot.report.robot_report import demo_sections
+from empirobot.report.robot_report import data_sections, demo_sections
+from empirobot.store import ExperienceStore
 
 
 def json_ready(obj: Any) -> Any:
@@ -46,3 +50,19 @@ def write_demo(out: Path, exp: Any, frames: dict[str, Any]) -> list[Path]:
     summary = out / "summary.json"
     atomic_write_text(summary, json.dumps(json_ready(exp.summary()), indent=2))
     return [Path(report), summary]
+
+
+def write_folder_report(data: Path, out: Path | None = None) -> Path:
+    """The HTML report of the data folder ``data`` (its experience, learning curve, memory
+    and ART-1 templates) at ``out`` (default DATA/experience-report.html). The folder is
+    only read: it may be read-only, or in use by a running `learn`."""
+    db = data / "experience.sqlite3"
+    if not db.is_file():
+        raise EmpirobotError(f"{data}: no experience.sqlite3 here; run `empirobot learn` first")
+    target = out or data / "experience-report.html"
+    check_output_path(target, suffixes=(".html",), inputs=(db,), option="--out")
+    parts = data / "models" / "parts.npz"
+    identifier = PartIdentifier.load(parts) if parts.is_file() else None
+    with ExperienceStore(db, readonly=True) as store:
+        sections = data_sections(store, identifier)
+    return write_report(target, f"empirobot report: {data}", sections)

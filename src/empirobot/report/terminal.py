@@ -7,7 +7,8 @@ The commands only print what these return; the numbers come typed from
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from rich.console import Console
@@ -82,6 +83,26 @@ def progress_display(con: Console) -> tuple[Any, Tick]:
         bar.update(tasks[what], completed=i, info=info)
 
     return bar, tick
+
+
+@contextmanager
+def progress_bar(description: str, total: int) -> Iterator[Callable[..., None]]:
+    """One rich progress bar on stderr; yields ``advance(n=1, info="")``."""
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True, highlight=False),
+        transient=False,
+    ) as bar:
+        task = bar.add_task(description, total=total, info="")
+
+        def advance(n: int = 1, info: str = "") -> None:
+            bar.update(task, advance=n, info=info)
+
+        yield advance
 
 
 def _table(title: str | None = None) -> Table:

@@ -9,7 +9,8 @@ line and its blobs' eq. (1)-(6) features.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from rich import box
@@ -18,10 +19,12 @@ from rich.table import Table
 from empirobot.datasets import JOINT_NAMES
 from empirobot.nets.art1 import Explanation
 from empirobot.nets.art1_simulator import Presentation, TrainingLog
+from empirobot.nets.bpnet import BPNet
 from empirobot.nets.bpnet_simulator import FitResult
 from empirobot.nets.columns import TrainingData
 from empirobot.nets.metrics import JointErrors
 from empirobot.nets.table3 import PaperExperiment, PaperResult
+from empirobot.report.terminal import progress_bar
 from empirobot.vision.files import BlobPattern, FrameFile, Patterns
 from empirobot.vision.perceive import Percept
 
@@ -35,6 +38,14 @@ def loss_info(loss: float | None) -> str:
     ('loss 1.230e-02', '')
     """
     return "" if loss is None else f"loss {loss:.3e}"
+
+
+@contextmanager
+def loss_bar(description: str, net: BPNet) -> Iterator[Callable[[int, float | None], None]]:
+    """A progress bar on stderr over the net's epochs, showing the loss; yields the step
+    that `fit_in_steps` calls (epochs done since the last call, the loss)."""
+    with progress_bar(description, net.resolved_epochs()) as advance:
+        yield lambda n, loss: advance(n, info=loss_info(loss))
 
 
 def training_header(data: TrainingData, layers: Sequence[int], optimizer: str) -> str:
