@@ -415,8 +415,8 @@ CASES: dict[str, Case] = {
     "sim teach seed -3": C(
         "sim teach --seed -3 --out {out}/t.csv", "greater than or equal to 0", 2
     ),
-    "sim teach profile": C("sim teach --profile easy --out {out}/t.csv", "--profile", 1),
-    "demo profile": C("demo --profile easy --out {out}/d", "--profile", 1),
+    "sim teach profile": C("sim teach --profile easy --out {out}/t.csv", "--profile", 2),
+    "demo profile": C("demo --profile easy --out {out}/d", "--profile", 2),
     "learn taught-csv missing": C(
         "learn --data {out}/d --taught-csv {out}/nothing.csv", "no such file", 1
     ),
@@ -538,8 +538,8 @@ def test_any_bytes_as_a_model_is_refused_clearly(tmp_path: Path, data: bytes) ->
 )
 @given(text=st.text(max_size=300))
 def test_any_text_as_a_csv_gives_data_or_one_clear_error(tmp_path: Path, text: str) -> None:
-    from empirobot.commands.bpnet import read_csv_columns
     from empirobot.errors import EmpirobotError
+    from empirobot.nets.columns import read_csv_columns
 
     path = tmp_path / "fuzz.csv"
     path.write_text(text, encoding="utf-8")

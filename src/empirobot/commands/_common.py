@@ -1,5 +1,5 @@
 """What every command module shares: the one error mapping, the shared option types,
-consoles and a progress bar.
+consoles and the per-file errors of a command over many files.
 
 Errors: `empirobot.errors.user_message` is the one place that turns an error the user can
 fix into one line and an exit code; anything else is a bug and keeps its traceback.
@@ -12,8 +12,9 @@ number, a grey threshold).
 
 from __future__ import annotations
 
+import enum
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from functools import wraps
 from typing import Annotated, Any, TypeVar
@@ -23,6 +24,7 @@ import typer
 from empirobot.errors import user_message
 
 F = TypeVar("F", bound=Callable[..., Any])
+T = TypeVar("T")
 
 MAX_SEED = 2**31 - 1
 """Seeds are 0..MAX_SEED (scene seeds are derived from them by adding offsets)."""
@@ -123,6 +125,19 @@ def finite_option(
     ]
 
 
+class Profile(enum.StrEnum):
+    """The simulated cell's profile (cell.toml's [sim] profile)."""
+
+    hobby = "hobby"
+    benign = "benign"
+
+
+def profile_option(help: str) -> Any:
+    """The type of a ``--profile`` option: hobby or benign (anything else is a usage error
+    naming the choices)."""
+    return Annotated[Profile, typer.Option("--profile", help=help)]
+
+
 ThresholdOption = Annotated[
     int,
     typer.Option("--threshold", "-t", min=0, max=256, help="Grey threshold T, 0..256."),
@@ -139,23 +154,38 @@ def console(stderr: bool = False):  # -> rich.console.Console
     return Console(stderr=stderr, highlight=False)
 
 
-@contextmanager
-def progress(description: str, total: int) -> Iterator[Callable[..., None]]:
-    """A rich progress bar; yields `advance(n=1, **fields)`."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+class FileErrors:
+    """The bad files of a command that goes through many (identify, art1 classify): each
+    error is printed on stderr as one line naming its file and the command goes on with the
+    others; `finish` then ends it with exit 1 ("N of M file(s) failed") if any failed."""
 
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        console=console(stderr=True),
-        transient=False,
-    ) as bar:
-        task = bar.add_task(description, total=total, info="")
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.failed = 0
+        self.err = console(stderr=True)
 
-        def advance(n: int = 1, info: str = "") -> None:
-            bar.update(task, advance=n, info=info)
+    def read(self, func: Callable[..., T], *args: Any, **kwargs: Any) -> T | None:
+        """``func(*args, **kwargs)``, or None once its EmpirobotError is printed."""
+        from rich.markup import escape
 
-        yield advance
+        from empirobot.errors import EmpirobotError
+
+        try:
+            return func(*args, **kwargs)
+        except EmpirobotError as exc:
+            self.failed += 1
+            self.err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
+            return None
+
+    def each(self, func: Callable[..., T], paths: Iterable[Any], *args: Any) -> Iterator[T]:
+        """``func(path, *args)`` for each path in turn, the failed ones left out (`read`)."""
+        for path in paths:
+            result = self.read(func, path, *args)
+            if result is not None:
+                yield result
+
+    def finish(self) -> None:
+        """Exit 1, after saying how many files failed, if any did."""
+        if self.failed:
+            self.err.print(f"{self.failed} of {self.total} file(s) failed")
+            raise typer.Exit(1)

@@ -8,7 +8,14 @@ from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import SeedOption, console, count_option, finite_option
+from empirobot.commands._common import (
+    Profile,
+    SeedOption,
+    console,
+    count_option,
+    finite_option,
+    profile_option,
+)
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt, dashboard_session
 
 DATA_HELP = "The robot's data folder (experience.sqlite3, models/)."
@@ -16,13 +23,9 @@ DEFAULT_OUT = Path("empirobot-out")
 DEFAULT_DATA = Path("empirobot-data")
 
 
-ProfileOpt = Annotated[
-    str,
-    typer.Option(
-        "--profile",
-        help="The simulated cell: hobby (a real hobby arm's errors, the default) or benign.",
-    ),
-]
+ProfileOpt = profile_option(
+    "The simulated cell: hobby (a real hobby arm's errors, the default) or benign."
+)
 CellOpt = Annotated[
     str | None,
     typer.Option("--cell", help="The cell's engine: simple or mujoco (physics; extra 'mujoco')."),
@@ -41,7 +44,7 @@ def demo(
     closed: count_option(
         "--closed-loop", "Unseen scenes run as the robot runs", min=0, max=100_000
     ) = 100,
-    profile: ProfileOpt = "hobby",
+    profile: ProfileOpt = Profile.hobby,
     oracle: OracleOpt = False,
     cell: CellOpt = None,
 ) -> None:
@@ -112,7 +115,7 @@ def learn(
             " row's scene is laid out again and its joints shown.",
         ),
     ] = None,
-    profile: ProfileOpt = "hobby",
+    profile: ProfileOpt = Profile.hobby,
     oracle: OracleOpt = False,
     cell: CellOpt = None,
     vigilance: finite_option(
@@ -198,24 +201,9 @@ def report(
     Its experience, learning curve, memory of reliabilities and ART-1 templates. The
     folder is only read (it may be read-only, or in use by a running `learn`).
     """
-    from empirobot.errors import EmpirobotError
-    from empirobot.modelfile import check_output_path
-    from empirobot.nets.part_identifier import PartIdentifier
-    from empirobot.report.html import write_report
-    from empirobot.report.robot_report import data_sections
-    from empirobot.store import ExperienceStore
+    from empirobot.report.demo_files import write_folder_report
 
-    db = data / "experience.sqlite3"
-    if not db.is_file():
-        raise EmpirobotError(f"{data}: no experience.sqlite3 here; run `empirobot learn` first")
-    target = out or data / "experience-report.html"
-    check_output_path(target, suffixes=(".html",), inputs=(db,), option="--out")
-    parts = data / "models" / "parts.npz"
-    identifier = PartIdentifier.load(parts) if parts.is_file() else None
-    with ExperienceStore(db, readonly=True) as store:
-        sections = data_sections(store, identifier)
-    path = write_report(target, f"empirobot report: {data}", sections)
-    console().print(f"wrote {path}")
+    console().print(f"wrote {write_folder_report(data, out)}")
 
 
 GROUP = None
