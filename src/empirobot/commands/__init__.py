@@ -8,7 +8,7 @@ One way to register: each module in MODULES declares
 
 and `register_all` adds every command, each run inside `_common.mapped_errors` (the one
 place that turns user errors into a line and an exit code). Command functions declare
-their options as ``Annotated[type, typer.Option(...)]`` with the shared types of
+their options as ``option(type, "--flag", help=...)`` with the shared types of
 `empirobot.commands._common`.
 """
 

@@ -9,20 +9,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import wraps
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Any, TypeVar
 
 import typer
 
-from empirobot.commands._common import count_option, finite_option, seed_option, user_errors
+from empirobot.commands._common import count_option, finite_option, option, seed_option, user_errors
 
-PortOpt = Annotated[
-    str | None, typer.Option("--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0 or COM3")
-]
-CellOpt = Annotated[
-    Path | None, typer.Option("--cell", help="cell.toml (default: the built-in cell)")
-]
-BaudOpt = Annotated[int, typer.Option("--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")]
-ArmOpt = Annotated[str, typer.Option("--arm", help="sim or ssc32")]
+PortOpt = option(str | None, "--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0 or COM3")
+CellOpt = option(Path | None, "--cell", help="cell.toml (default: the built-in cell)")
+BaudOpt = option(int, "--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")
+ArmOpt = option(str, "--arm", help="sim or ssc32")
 SimSeedOpt = seed_option("scene seed of the simulated cell, 0..2147483647")
 TwinSeedOpt = seed_option("the twin's hidden truth and scenes, 0..2147483647")
 TimeScaleOpt = finite_option(
@@ -35,13 +31,11 @@ TimeScaleOpt = finite_option(
 EpisodesOpt = count_option("--episodes", "episodes to run", min=0, max=100_000)
 RehearseEpisodesOpt = count_option("--episodes", "with --rehearse: episodes", min=0, max=10_000)
 TeachScenesOpt = count_option("--teach", "scenes to teach first", min=0, max=1000)
-CameraOpt = Annotated[
+CameraOpt = option(
     str,
-    typer.Option(
-        "--camera",
-        help="sim, a device index (0), a folder of images / a video (looped), or an image URL",
-    ),
-]
+    "--camera",
+    help="sim, a device index (0), a folder of images / a video (looped), or an image URL",
+)
 
 F = TypeVar("F", bound=Callable[..., Any])
 

@@ -5,9 +5,9 @@ Errors: `empirobot.errors.user_message` is the one place that turns an error the
 fix into one line and an exit code; anything else is a bug and keeps its traceback.
 `register_all` (empirobot.commands) runs every command inside `mapped_errors`.
 
-Options are declared one way: ``name: Annotated[type, typer.Option(...)] = default``, with
-the shared types below for what several commands take (a seed, a bounded count, a finite
-number, a grey threshold).
+Options are declared one way: ``name: option(type, "--flag", help=...) = default``
+(`option`, `argument`), with the shared types below for what several commands take (a
+seed, a bounded count, a finite number, a grey threshold, a profile).
 """
 
 from __future__ import annotations
@@ -73,6 +73,17 @@ def user_errors(func: F) -> F:
 
 
 # ----------------------------------------------------------------------------- options
+
+
+def option(kind: Any, *names: str, **kw: Any) -> Any:
+    """The type of an option: ``Annotated[kind, typer.Option(*names, **kw)]``, e.g.
+    ``out: option(Path, "--out", help="Folder for the results.") = Path("out")``."""
+    return Annotated[kind, typer.Option(*names, **kw)]
+
+
+def argument(kind: Any, **kw: Any) -> Any:
+    """The type of a positional argument: ``Annotated[kind, typer.Argument(**kw)]``."""
+    return Annotated[kind, typer.Argument(**kw)]
 
 
 def seed_option(help: str = "Random seed, 0..2147483647.") -> Any:

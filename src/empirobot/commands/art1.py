@@ -4,11 +4,15 @@ network on the blobs' patterns, classify them, show its templates (Fig. 4)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
 
-import typer
-
-from empirobot.commands._common import ThresholdOption, console, count_option, finite_option
+from empirobot.commands._common import (
+    ThresholdOption,
+    argument,
+    console,
+    count_option,
+    finite_option,
+    option,
+)
 
 GROUP = "art1"
 GROUP_HELP = "The ART-1 simulator: train on images, classify, show the templates."
@@ -20,10 +24,8 @@ _OUT_HELP = " Its folder must exist (a missing last folder is created); never an
 
 
 def train(
-    images: Annotated[list[Path], typer.Argument(help="Image files with the parts to learn.")],
-    model: Annotated[
-        Path, typer.Option("--model", help="Where to save the network (.npz)." + _OUT_HELP)
-    ],
+    images: argument(list[Path], help="Image files with the parts to learn."),
+    model: option(Path, "--model", help="Where to save the network (.npz)." + _OUT_HELP),
     vigilance: finite_option(
         "--vigilance",
         "Vigilance rho in (0, 1] (paper: 1.0).",
@@ -36,15 +38,14 @@ def train(
     initial: count_option(
         "--initial", "Uncommitted F2 nodes at the start (paper: 19)", max=MAX_NODES
     ) = 19,
-    max_categories: Annotated[
+    max_categories: option(
         int | None,
-        typer.Option(
-            "--max-categories", min=1, max=MAX_NODES, help=f"Cap on the categories, 1..{MAX_NODES}."
-        ),
-    ] = None,
-    dynamics: Annotated[
-        str, typer.Option("--dynamics", help="fast (eq. 7-9) or full (F1 equations).")
-    ] = "fast",
+        "--max-categories",
+        min=1,
+        max=MAX_NODES,
+        help=f"Cap on the categories, 1..{MAX_NODES}.",
+    ) = None,
+    dynamics: option(str, "--dynamics", help="fast (eq. 7-9) or full (F1 equations).") = "fast",
     epochs: count_option("--epochs", "At most this many passes", max=MAX_EPOCHS) = 100,
     threshold: ThresholdOption = 128,
 ) -> None:
@@ -63,8 +64,8 @@ def train(
 
 
 def classify(
-    images: Annotated[list[Path], typer.Argument(help="Image files to classify.")],
-    model: Annotated[Path, typer.Option("--model", help="A network saved by `art1 train`.")],
+    images: argument(list[Path], help="Image files to classify."),
+    model: option(Path, "--model", help="A network saved by `art1 train`."),
     threshold: ThresholdOption = 128,
 ) -> None:
     """Category, similarity and search iterations of every blob (no learning)."""
@@ -83,10 +84,10 @@ def classify(
 
 
 def show(
-    model: Annotated[Path, typer.Option("--model", help="A network saved by `art1 train`.")],
-    out: Annotated[
-        Path, typer.Option("--out", help="PNG file to write (.png)." + _OUT_HELP)
-    ] = Path("templates.png"),
+    model: option(Path, "--model", help="A network saved by `art1 train`."),
+    out: option(Path, "--out", help="PNG file to write (.png)." + _OUT_HELP) = Path(
+        "templates.png"
+    ),
     columns: count_option("--columns", "Templates per row", max=100) = 8,
 ) -> None:
     """Draw the learned templates as a grid (the paper's Fig. 4)."""

@@ -4,11 +4,10 @@ Tables 2-3 experiment), with a progress bar and the learning-curve figure (Fig. 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import console, finite_option, seed_option
+from empirobot.commands._common import argument, console, finite_option, option, seed_option
 
 GROUP = "bpnet"
 GROUP_HELP = "The BPnet simulator: backprop nets from image features to joint angles."
@@ -20,38 +19,26 @@ _OUT_HELP = " Its folder must exist (a missing last folder is created); never an
 LrOpt = finite_option("--lr", "Learning rate (delta), > 0.", min=0.0, min_open=True)
 MomentumOpt = finite_option("--momentum", "Momentum (delta), 0 <= m < 1.", min=0.0, max=1.0)
 SeedOpt = seed_option("Random seed for the initial weights, >= 0.")
-ModelOutOpt = Annotated[
-    Path | None, typer.Option("--model", help="Save the trained net here (.npz)." + _OUT_HELP)
-]
-PlotOpt = Annotated[
-    Path | None, typer.Option("--plot", help="Write the learning curve here (.png)." + _OUT_HELP)
-]
+ModelOutOpt = option(Path | None, "--model", help="Save the trained net here (.npz)." + _OUT_HELP)
+PlotOpt = option(Path | None, "--plot", help="Write the learning curve here (.png)." + _OUT_HELP)
 
 
 def train(
-    data: Annotated[Path, typer.Argument(help="CSV file with a header row.")],
-    inputs: Annotated[
-        str, typer.Option(help="Input column names, comma-separated.")
-    ] = "kx,ky,theta_deg",
-    outputs: Annotated[str, typer.Option(help="Output column names.")] = "th1,th2,th3,th4",
-    layers: Annotated[
-        str, typer.Option(help="Layer sizes, e.g. 3,10,10,4 (default: inputs,10,10,outputs).")
-    ] = "",
-    epochs: Annotated[
+    data: argument(Path, help="CSV file with a header row."),
+    inputs: option(str, help="Input column names, comma-separated.") = "kx,ky,theta_deg",
+    outputs: option(str, help="Output column names.") = "th1,th2,th3,th4",
+    layers: option(str, help="Layer sizes, e.g. 3,10,10,4 (default: inputs,10,10,outputs).") = "",
+    epochs: option(
         int | None,
-        typer.Option(
-            min=1,
-            max=MAX_EPOCHS,
-            help=f"Epochs (delta, default 20000) or iterations (lm, 100), 1..{MAX_EPOCHS:,}.",
-        ),
-    ] = None,
-    optimizer: Annotated[str, typer.Option(help=_OPTIMIZER_HELP)] = "delta",
-    activation: Annotated[str, typer.Option(help="Hidden units: sigmoid, tanh, relu, linear.")] = (
-        "sigmoid"
-    ),
+        min=1,
+        max=MAX_EPOCHS,
+        help=f"Epochs (delta, default 20000) or iterations (lm, 100), 1..{MAX_EPOCHS:,}.",
+    ) = None,
+    optimizer: option(str, help=_OPTIMIZER_HELP) = "delta",
+    activation: option(str, help="Hidden units: sigmoid, tanh, relu, linear.") = ("sigmoid"),
     lr: LrOpt = 0.2,
     momentum: MomentumOpt = 0.9,
-    batch: Annotated[str, typer.Option(help="full, online or a mini-batch size (delta).")] = "full",
+    batch: option(str, help="full, online or a mini-batch size (delta).") = "full",
     alpha: finite_option("--alpha", "L2 penalty on the weights, >= 0.", min=0.0) = 0.0,
     seed: SeedOpt = 0,
     model: ModelOutOpt = None,
@@ -85,14 +72,11 @@ def train(
 
 
 def predict(
-    data: Annotated[Path, typer.Argument(help="CSV file with the model's input columns.")],
-    model: Annotated[Path, typer.Option("--model", help="A model saved by `bpnet train`.")],
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out", help="Write the predictions here (.csv; default: stdout)." + _OUT_HELP
-        ),
-    ] = None,
+    data: argument(Path, help="CSV file with the model's input columns."),
+    model: option(Path, "--model", help="A model saved by `bpnet train`."),
+    out: option(
+        Path | None, "--out", help="Write the predictions here (.csv; default: stdout)." + _OUT_HELP
+    ) = None,
 ) -> None:
     """Predict the outputs for each row of DATA.csv (CSV on stdout or --out).
 
@@ -116,14 +100,13 @@ def predict(
 
 
 def paper(
-    part: Annotated[
-        str, typer.Option("--part", help="A (3x10x10x4: Kx, Ky, theta) or B (2x10x10x4: Kx, Ky).")
-    ] = "A",
-    epochs: Annotated[
-        int,
-        typer.Option(min=1, max=MAX_EPOCHS, help=f"Epochs (the paper: 20000), 1..{MAX_EPOCHS:,}."),
-    ] = 20000,
-    optimizer: Annotated[str, typer.Option(help=_OPTIMIZER_HELP)] = "delta",
+    part: option(
+        str, "--part", help="A (3x10x10x4: Kx, Ky, theta) or B (2x10x10x4: Kx, Ky)."
+    ) = "A",
+    epochs: option(
+        int, min=1, max=MAX_EPOCHS, help=f"Epochs (the paper: 20000), 1..{MAX_EPOCHS:,}."
+    ) = 20000,
+    optimizer: option(str, help=_OPTIMIZER_HELP) = "delta",
     lr: LrOpt = 0.2,
     momentum: MomentumOpt = 0.9,
     seed: SeedOpt = 0,

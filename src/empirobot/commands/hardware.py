@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
@@ -29,7 +28,7 @@ from empirobot.commands._arm import (  # noqa: F401 (EpisodesOpt: for commands.r
     _make_arm,
     arm_command,
 )
-from empirobot.commands._common import console
+from empirobot.commands._common import console, option
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
 
 
@@ -38,9 +37,7 @@ def teach_cmd(
     port: PortOpt = None,
     camera_spec: CameraOpt = "sim",
     cell: CellOpt = None,
-    out: Annotated[Path, typer.Option("--out", help="the taught-pose CSV (appended to)")] = Path(
-        "taught.csv"
-    ),
+    out: option(Path, "--out", help="the taught-pose CSV (appended to)") = Path("taught.csv"),
     baud: BaudOpt = 9600,
     seed: SimSeedOpt = 0,
     dashboard: DashboardOpt = False,
@@ -76,25 +73,22 @@ def teach_cmd(
 
 def doctor_cmd(
     port: PortOpt = None,
-    camera_spec: Annotated[
+    camera_spec: option(
         str | None,
-        typer.Option(
-            "--camera", help="a device index (0), a folder of images, a video file or an image URL"
-        ),
-    ] = None,
+        "--camera",
+        help="a device index (0), a folder of images, a video file or an image URL",
+    ) = None,
     cell: CellOpt = None,
     baud: BaudOpt = 9600,
-    data: Annotated[
-        Path | None,
-        typer.Option("--data", help="a robot's data folder: check its database and models"),
-    ] = None,
-    salvage: Annotated[
+    data: option(
+        Path | None, "--data", help="a robot's data folder: check its database and models"
+    ) = None,
+    salvage: option(
         bool,
-        typer.Option(
-            "--salvage", help="with --data: copy what is intact of a damaged database to a new file"
-        ),
-    ] = False,
-    yes: Annotated[bool, typer.Option("--yes", help="salvage without asking")] = False,
+        "--salvage",
+        help="with --data: copy what is intact of a damaged database to a new file",
+    ) = False,
+    yes: option(bool, "--yes", help="salvage without asking") = False,
 ) -> None:
     """Check the board (version, a small move and back), the camera and the data folder;
     say what is wrong and what to do."""
@@ -120,19 +114,17 @@ def doctor_cmd(
 
 
 def calibrate_cmd(
-    port: Annotated[str, typer.Option("--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0")],
-    cell: Annotated[
-        Path, typer.Option("--cell", help="cell.toml to update (created if missing)")
-    ] = Path("cell.toml"),
+    port: option(str, "--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0"),
+    cell: option(Path, "--cell", help="cell.toml to update (created if missing)") = Path(
+        "cell.toml"
+    ),
     baud: BaudOpt = 9600,
-    jog_range: Annotated[
+    jog_range: option(
         str | None,
-        typer.Option(
-            "--jog-range",
-            help="LO,HI us: jog every joint within this pulse range instead of within its "
-            "limits (you confirm the arm can go there)",
-        ),
-    ] = None,
+        "--jog-range",
+        help="LO,HI us: jog every joint within this pulse range instead of within its "
+        "limits (you confirm the arm can go there)",
+    ) = None,
 ) -> None:
     """Jog each joint to 0 deg and to a second angle (+45 deg where its limits allow); record
     its centre and gain in cell.toml, keeping the file's comments."""
@@ -148,25 +140,19 @@ def calibrate_cmd(
 
 
 def twin_cmd(
-    cell: Annotated[
-        Path | None, typer.Option("--cell", help="the twin's cell.toml (default: the hobby cell)")
-    ] = None,
+    cell: option(
+        Path | None, "--cell", help="the twin's cell.toml (default: the hobby cell)"
+    ) = None,
     seed: TwinSeedOpt = 0,
     time_scale: TimeScaleOpt = 1.0,
-    http_port: Annotated[
-        int, typer.Option("--http-port", help="the camera's port on 127.0.0.1 (0: any free)")
-    ] = 0,
-    link: Annotated[
-        Path | None, typer.Option("--link", help="also make this path a symlink to the pty")
-    ] = None,
-    rehearse: Annotated[
+    http_port: option(int, "--http-port", help="the camera's port on 127.0.0.1 (0: any free)") = 0,
+    link: option(Path | None, "--link", help="also make this path a symlink to the pty") = None,
+    rehearse: option(
         Path | None,
-        typer.Option(
-            "--rehearse",
-            help="run doctor, calibrate, teach and run --teacher on the twin with a scripted "
-            "person, in this folder",
-        ),
-    ] = None,
+        "--rehearse",
+        help="run doctor, calibrate, teach and run --teacher on the twin with a scripted "
+        "person, in this folder",
+    ) = None,
     episodes: RehearseEpisodesOpt = 20,
     teach_n: TeachScenesOpt = 6,
 ) -> None:

@@ -7,11 +7,10 @@ from __future__ import annotations
 import enum
 import json
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from empirobot.commands._common import console
+from empirobot.commands._common import argument, console, option
 
 
 class ObjectSide(enum.StrEnum):
@@ -37,35 +36,26 @@ def parse_threshold(text: str) -> int | str:
 
 
 def identify(
-    images: Annotated[list[Path], typer.Argument(help="Image files (PNG, JPEG, BMP, ...).")],
-    threshold: Annotated[
+    images: argument(list[Path], help="Image files (PNG, JPEG, BMP, ...)."),
+    threshold: option(
         str,
-        typer.Option(
-            "--threshold",
-            "-t",
-            help='Grey threshold T, 0..256 (grey >= T is 1), or "auto" (Otsu).',
-        ),
-    ] = "128",
-    object_is: Annotated[
-        ObjectSide,
-        typer.Option("--object", help="The parts are darker or brighter than the table."),
-    ] = ObjectSide.dark,
-    as_json: Annotated[
-        bool, typer.Option("--json", help="One JSON object per file on stdout.")
-    ] = False,
-    save_binary: Annotated[
+        "--threshold",
+        "-t",
+        help='Grey threshold T, 0..256 (grey >= T is 1), or "auto" (Otsu).',
+    ) = "128",
+    object_is: option(
+        ObjectSide, "--object", help="The parts are darker or brighter than the table."
+    ) = ObjectSide.dark,
+    as_json: option(bool, "--json", help="One JSON object per file on stdout.") = False,
+    save_binary: option(
         Path | None,
-        typer.Option(
-            "--save-binary",
-            help="Write the binary image with each blob's outline, centroid and axis "
-            "(Fig. 2) here (.png, .jpg or .bmp: the format follows the name); with several "
-            "images, OUT-<image stem>.png each. Its folder must exist (a missing last "
-            "folder is created); never one of the images.",
-        ),
-    ] = None,
-    min_area: Annotated[
-        int, typer.Option("--min-area", min=1, help="Drop blobs of fewer pixels.")
-    ] = 20,
+        "--save-binary",
+        help="Write the binary image with each blob's outline, centroid and axis "
+        "(Fig. 2) here (.png, .jpg or .bmp: the format follows the name); with several "
+        "images, OUT-<image stem>.png each. Its folder must exist (a missing last "
+        "folder is created); never one of the images.",
+    ) = None,
+    min_area: option(int, "--min-area", min=1, help="Drop blobs of fewer pixels.") = 20,
 ) -> None:
     """Find the parts in each image: area, centroid, moments, orientation (eq. 1-6)."""
     from empirobot.commands._common import FileErrors

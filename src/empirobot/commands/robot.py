@@ -4,9 +4,6 @@ runs on a real arm are `empirobot run`, in `empirobot.commands.run`)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
-
-import typer
 
 from empirobot.commands._common import (
     Profile,
@@ -14,6 +11,7 @@ from empirobot.commands._common import (
     console,
     count_option,
     finite_option,
+    option,
     profile_option,
 )
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt, dashboard_session
@@ -26,18 +24,15 @@ DEFAULT_DATA = Path("empirobot-data")
 ProfileOpt = profile_option(
     "The simulated cell: hobby (a real hobby arm's errors, the default) or benign."
 )
-CellOpt = Annotated[
-    str | None,
-    typer.Option("--cell", help="The cell's engine: simple or mujoco (physics; extra 'mujoco')."),
-]
-OracleOpt = Annotated[
-    bool, typer.Option("--oracle", help="A perfect teacher instead of a person (about 1 mm off).")
-]
+CellOpt = option(
+    str | None, "--cell", help="The cell's engine: simple or mujoco (physics; extra 'mujoco')."
+)
+OracleOpt = option(bool, "--oracle", help="A perfect teacher instead of a person (about 1 mm off).")
 
 
 def demo(
     seed: SeedOption = 0,
-    out: Annotated[Path, typer.Option("--out", help="Folder for the results.")] = DEFAULT_OUT,
+    out: option(Path, "--out", help="Folder for the results.") = DEFAULT_OUT,
     unseen: count_option("--unseen", "Unseen scenes to score", max=100_000) = 500,
     episodes: count_option("--episodes", "Autonomous episodes", min=0, max=100_000) = 300,
     taught: count_option("--taught", "Taught poses", min=4, max=1000) = 19,
@@ -98,23 +93,20 @@ def demo(
 
 def learn(
     episodes: count_option("--episodes", "Episodes to run", max=1_000_000) = 100,
-    data: Annotated[Path, typer.Option("--data", help=DATA_HELP)] = DEFAULT_DATA,
-    teacher: Annotated[
+    data: option(Path, "--data", help=DATA_HELP) = DEFAULT_DATA,
+    teacher: option(
         bool,
-        typer.Option(
-            "--teacher/--autonomous", help="Let the teacher correct failures (else the robot does)."
-        ),
-    ] = False,
+        "--teacher/--autonomous",
+        help="Let the teacher correct failures (else the robot does).",
+    ) = False,
     seed: SeedOption = 0,
     taught: count_option("--taught", "Poses taught to a new folder", min=4, max=1000) = 19,
-    taught_csv: Annotated[
+    taught_csv: option(
         Path | None,
-        typer.Option(
-            "--taught-csv",
-            help="Teach a new folder from a taught-pose CSV (`empirobot sim teach`): each"
-            " row's scene is laid out again and its joints shown.",
-        ),
-    ] = None,
+        "--taught-csv",
+        help="Teach a new folder from a taught-pose CSV (`empirobot sim teach`): each"
+        " row's scene is laid out again and its joints shown.",
+    ) = None,
     profile: ProfileOpt = Profile.hobby,
     oracle: OracleOpt = False,
     cell: CellOpt = None,
@@ -125,15 +117,13 @@ def learn(
         max=1.0,
         min_open=True,
     ) = None,
-    retrain_every: Annotated[
+    retrain_every: option(
         int | None,
-        typer.Option(
-            "--retrain-every",
-            min=1,
-            max=100_000,
-            help="Episodes between retrainings (default: cell.toml's [robot]).",
-        ),
-    ] = None,
+        "--retrain-every",
+        min=1,
+        max=100_000,
+        help="Episodes between retrainings (default: cell.toml's [robot]).",
+    ) = None,
     dashboard: DashboardOpt = False,
     dashboard_host: DashHostOpt = "127.0.0.1",
     dashboard_port: DashPortOpt = 0,
@@ -191,10 +181,10 @@ def learn(
 
 
 def report(
-    data: Annotated[Path, typer.Option("--data", help=DATA_HELP)] = DEFAULT_DATA,
-    out: Annotated[
-        Path | None, typer.Option("--out", help="HTML file (default DATA/experience-report.html).")
-    ] = None,
+    data: option(Path, "--data", help=DATA_HELP) = DEFAULT_DATA,
+    out: option(
+        Path | None, "--out", help="HTML file (default DATA/experience-report.html)."
+    ) = None,
 ) -> None:
     """Write the HTML report of a robot's data folder.
 

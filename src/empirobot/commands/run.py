@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
-import typer
-
-from empirobot.commands._common import console
+from empirobot.commands._common import console, option
 from empirobot.commands.hardware import (
     ArmOpt,
     BaudOpt,
@@ -33,17 +31,14 @@ def run_cmd(
     port: PortOpt = None,
     camera_spec: CameraOpt = "sim",
     episodes: EpisodesOpt = 10,
-    teacher: Annotated[
-        bool,
-        typer.Option(
-            "--teacher", help="a teacher shows the pose after a failed phase (a person: keys)"
-        ),
-    ] = False,
+    teacher: option(
+        bool, "--teacher", help="a teacher shows the pose after a failed phase (a person: keys)"
+    ) = False,
     teach_n: TeachScenesOpt = 6,
     cell: CellOpt = None,
-    data: Annotated[
-        Path, typer.Option("--data", help="the robot's data folder (continued from)")
-    ] = Path("empirobot-data"),
+    data: option(Path, "--data", help="the robot's data folder (continued from)") = Path(
+        "empirobot-data"
+    ),
     baud: BaudOpt = 9600,
     seed: SimSeedOpt = 0,
     dashboard: DashboardOpt = False,

@@ -6,30 +6,22 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
-import typer
+from empirobot.commands._common import console, option
 
-from empirobot.commands._common import console
-
-DashboardOpt = Annotated[
+DashboardOpt = option(
     bool,
-    typer.Option(
-        "--dashboard",
-        help="Show the run live in a web page (its address is printed), with STOP and PAUSE.",
-    ),
-]
-DashHostOpt = Annotated[
+    "--dashboard",
+    help="Show the run live in a web page (its address is printed), with STOP and PAUSE.",
+)
+DashHostOpt = option(
     str,
-    typer.Option(
-        "--dashboard-host",
-        help="Address the dashboard listens on; any but 127.0.0.1 needs the token the"
-        " printed URL carries.",
-    ),
-]
-DashPortOpt = Annotated[
-    int, typer.Option("--dashboard-port", min=0, max=65535, help="Its port (0: a free one).")
-]
+    "--dashboard-host",
+    help="Address the dashboard listens on; any but 127.0.0.1 needs the token the"
+    " printed URL carries.",
+)
+DashPortOpt = option(int, "--dashboard-port", min=0, max=65535, help="Its port (0: a free one).")
 
 
 def dashboard_session(
@@ -67,14 +59,12 @@ def camera_session(
 
 
 def serve(
-    data: Annotated[Path, typer.Option("--data", help="The robot's data folder.")] = Path(
-        "empirobot-data"
-    ),
+    data: option(Path, "--data", help="The robot's data folder.") = Path("empirobot-data"),
     host: DashHostOpt = "127.0.0.1",
     port: DashPortOpt = 0,
-    seconds: Annotated[
-        float, typer.Option("--seconds", min=0, help="Stop after this long (0: until Ctrl-C).")
-    ] = 0.0,
+    seconds: option(
+        float, "--seconds", min=0, help="Stop after this long (0: until Ctrl-C)."
+    ) = 0.0,
 ) -> None:
     """The dashboard of a data folder, finished or still being written (read only).
 

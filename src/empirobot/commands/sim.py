@@ -14,14 +14,12 @@ the placement, A's area and whether the camera test of the taught assembly passe
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
-
-import typer
 
 from empirobot.commands._common import (
     Profile,
     console,
     count_option,
+    option,
     profile_option,
     seed_option,
 )
@@ -38,27 +36,22 @@ GROUP_HELP = "The simulated cell: camera snapshots and taught examples."
 
 MAX_POSES = 10_000
 _OUT_HELP = " Its folder must exist (a missing last folder is created)."
-ConfigOpt = Annotated[Path | None, typer.Option("--config", help="cell.toml to use.")]
+ConfigOpt = option(Path | None, "--config", help="cell.toml to use.")
 
 
 def snapshot(
-    out: Annotated[
+    out: option(
         Path,
-        typer.Option(
-            "--out",
-            help="Image file to write (.png, .jpg or .bmp: the format follows the name)."
-            + _OUT_HELP,
-        ),
-    ] = Path("scene.png"),
+        "--out",
+        help="Image file to write (.png, .jpg or .bmp: the format follows the name)." + _OUT_HELP,
+    ) = Path("scene.png"),
     seed: seed_option("Cell and scene seed, >= 0.") = 0,
-    pose: Annotated[str, typer.Option("--pose", help="Arm pose: home, grasp or place.")] = "home",
-    with_c: Annotated[
-        bool, typer.Option("--with-c", help="Add part C (the unknown part).")
-    ] = False,
+    pose: option(str, "--pose", help="Arm pose: home, grasp or place.") = "home",
+    with_c: option(bool, "--with-c", help="Add part C (the unknown part).") = False,
     config: ConfigOpt = None,
-    cell_engine: Annotated[
-        str, typer.Option("--cell", help="Cell engine: simple or mujoco (the physics cell).")
-    ] = "simple",
+    cell_engine: option(
+        str, "--cell", help="Cell engine: simple or mujoco (the physics cell)."
+    ) = "simple",
 ) -> None:
     """Write one camera frame of a simulated scene as an image."""
     from empirobot.modelfile import check_output_path
@@ -72,11 +65,9 @@ def snapshot(
 
 
 def config_cmd(
-    out: Annotated[
-        Path, typer.Option("--out", help="cell.toml to write (.toml)." + _OUT_HELP)
-    ] = Path("cell.toml"),
-    preset: Annotated[str, typer.Option("--preset", help="Arm: al5d or lynx6.")] = "al5d",
-    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    out: option(Path, "--out", help="cell.toml to write (.toml)." + _OUT_HELP) = Path("cell.toml"),
+    preset: option(str, "--preset", help="Arm: al5d or lynx6.") = "al5d",
+    force: option(bool, "--force", help="Overwrite an existing file.") = False,
 ) -> None:
     """Write the default cell configuration as a complete cell.toml to edit."""
     from empirobot.config import ArmGeometry, CellConfig, save_cell_config
@@ -94,14 +85,10 @@ def config_cmd(
 
 
 def teach(
-    out: Annotated[
-        Path, typer.Option("--out", help="CSV file to write (.csv)." + _OUT_HELP)
-    ] = Path("taught.csv"),
+    out: option(Path, "--out", help="CSV file to write (.csv)." + _OUT_HELP) = Path("taught.csv"),
     poses: count_option("--poses", "Number of taught poses", max=MAX_POSES) = 19,
     seed: seed_option("Cell seed, >= 0 (the scenes: spread over the work space).") = 0,
-    oracle: Annotated[
-        bool, typer.Option("--oracle", help="A perfect teacher instead of a person.")
-    ] = False,
+    oracle: option(bool, "--oracle", help="A perfect teacher instead of a person.") = False,
     profile: profile_option("hobby (default) or benign; --config wins.") = Profile.hobby,
     config: ConfigOpt = None,
 ) -> None:
