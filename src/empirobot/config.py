@@ -579,6 +579,14 @@ def cell_config_from_dict(data: dict[str, Any], source: str = "cell.toml") -> Ce
         raise ConfigError(f"{source}: {exc}") from None
 
 
+def cell_config(path: str | Path | None, profile: str | None = None) -> CellConfig:
+    """The cell.toml at ``path`` (`load_cell_config`), or without one the default cell of
+    ``profile`` ("hobby" or "benign"; None: `default_cell_config`)."""
+    if path is not None:
+        return load_cell_config(path)
+    return default_cell_config() if profile is None else CellConfig.for_profile(profile)
+
+
 def load_cell_config(path: str | Path) -> CellConfig:
     """Read and validate a complete `cell.toml`; one ConfigError names the file and field."""
     path = Path(path)

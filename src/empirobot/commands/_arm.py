@@ -61,12 +61,6 @@ def arm_command(func: F) -> F:
 # --------------------------------------------------------------------------- shared
 
 
-def _load_config(cell: Path | None) -> Any:
-    from empirobot.config import default_cell_config, load_cell_config
-
-    return default_cell_config() if cell is None else load_cell_config(cell)
-
-
 def _make_arm(kind: str, config: Any, **kw: Any) -> Any:
     """make_arm with bad option values (--arm, --baud) as one clear user error."""
     from empirobot.backends import make_arm
@@ -76,9 +70,3 @@ def _make_arm(kind: str, config: Any, **kw: Any) -> Any:
         return make_arm(kind, config, **kw)
     except (ValueError, TypeError) as exc:
         raise EmpirobotError(f"--arm {kind}: {exc}") from None
-
-
-def _is_tty(stream: Any) -> bool:
-    from empirobot.robot.keys import is_tty
-
-    return is_tty(stream)

@@ -1,5 +1,5 @@
-"""What every command module shares: the one error mapping, the shared option types,
-consoles and the per-file errors of a command over many files.
+"""What every command module shares: the one error mapping, the shared option types and
+the consoles.
 
 Errors: `empirobot.errors.user_message` is the one place that turns an error the user can
 fix into one line and an exit code; anything else is a bug and keeps its traceback.
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import wraps
 from typing import Annotated, Any, TypeVar
@@ -24,7 +24,6 @@ import typer
 from empirobot.errors import user_message
 
 F = TypeVar("F", bound=Callable[..., Any])
-T = TypeVar("T")
 
 MAX_SEED = 2**31 - 1
 """Seeds are 0..MAX_SEED (scene seeds are derived from them by adding offsets)."""
@@ -149,10 +148,7 @@ def profile_option(help: str) -> Any:
     return Annotated[Profile, typer.Option("--profile", help=help)]
 
 
-ThresholdOption = Annotated[
-    int,
-    typer.Option("--threshold", "-t", min=0, max=256, help="Grey threshold T, 0..256."),
-]
+ThresholdOption = option(int, "--threshold", "-t", min=0, max=256, help="Grey threshold T, 0..256.")
 
 
 # ----------------------------------------------------------------------------- output
@@ -163,40 +159,3 @@ def console(stderr: bool = False):  # -> rich.console.Console
     from rich.console import Console
 
     return Console(stderr=stderr, highlight=False)
-
-
-class FileErrors:
-    """The bad files of a command that goes through many (identify, art1 classify): each
-    error is printed on stderr as one line naming its file and the command goes on with the
-    others; `finish` then ends it with exit 1 ("N of M file(s) failed") if any failed."""
-
-    def __init__(self, total: int) -> None:
-        self.total = total
-        self.failed = 0
-        self.err = console(stderr=True)
-
-    def read(self, func: Callable[..., T], *args: Any, **kwargs: Any) -> T | None:
-        """``func(*args, **kwargs)``, or None once its EmpirobotError is printed."""
-        from rich.markup import escape
-
-        from empirobot.errors import EmpirobotError
-
-        try:
-            return func(*args, **kwargs)
-        except EmpirobotError as exc:
-            self.failed += 1
-            self.err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
-            return None
-
-    def each(self, func: Callable[..., T], paths: Iterable[Any], *args: Any) -> Iterator[T]:
-        """``func(path, *args)`` for each path in turn, the failed ones left out (`read`)."""
-        for path in paths:
-            result = self.read(func, path, *args)
-            if result is not None:
-                yield result
-
-    def finish(self) -> None:
-        """Exit 1, after saying how many files failed, if any did."""
-        if self.failed:
-            self.err.print(f"{self.failed} of {self.total} file(s) failed")
-            raise typer.Exit(1)

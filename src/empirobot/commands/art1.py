@@ -69,9 +69,9 @@ def classify(
     threshold: ThresholdOption = 128,
 ) -> None:
     """Category, similarity and search iterations of every blob (no learning)."""
-    from empirobot.commands._common import FileErrors
     from empirobot.nets.art1 import ART1
     from empirobot.nets.art1_simulator import classify_patterns
+    from empirobot.report.terminal import FileErrors
     from empirobot.report.terminal_nets import classify_table
     from empirobot.vision.files import read_patterns
 

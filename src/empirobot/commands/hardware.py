@@ -11,20 +11,17 @@ from pathlib import Path
 
 import typer
 
-from empirobot.commands._arm import (  # noqa: F401 (EpisodesOpt: for commands.run)
+from empirobot.commands._arm import (
     ArmOpt,
     BaudOpt,
     CameraOpt,
     CellOpt,
-    EpisodesOpt,
     PortOpt,
     RehearseEpisodesOpt,
     SimSeedOpt,
     TeachScenesOpt,
     TimeScaleOpt,
     TwinSeedOpt,
-    _is_tty,
-    _load_config,
     _make_arm,
     arm_command,
 )
@@ -49,20 +46,22 @@ def teach_cmd(
     from contextlib import closing
 
     from empirobot.backends import make_camera, make_cell
-    from empirobot.commands.serve import camera_session
+    from empirobot.config import cell_config
+    from empirobot.dashboard import watch_camera_if
     from empirobot.hardware.teach_session import teach_session
-    from empirobot.robot.keys import key_reader
+    from empirobot.robot.keys import is_tty, key_reader
     from empirobot.robot.safety import stopping
     from empirobot.taught import check_appendable
 
-    config = _load_config(cell)
+    config = cell_config(cell)
     before = check_appendable(out)  # examples in it (refused here when it is another file)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
     camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
     con = console()
-    live = _is_tty(sys.stdin) and con.is_terminal
-    watch = camera_session(camera, arm, dashboard, dashboard_host, dashboard_port)
+    live = is_tty(sys.stdin) and con.is_terminal
+    at = {"host": dashboard_host, "port": dashboard_port, "say": con.print}
+    watch = watch_camera_if(dashboard, camera, arm, **at)
     with closing(arm), closing(camera), stopping(arm), watch as dash, key_reader() as keys:
         if dash is not None:  # the camera live in a page, STOP there
             arm, camera = dash.arm, dash.camera
@@ -93,6 +92,7 @@ def doctor_cmd(
     """Check the board (version, a small move and back), the camera and the data folder;
     say what is wrong and what to do."""
     from empirobot.backends import make_camera
+    from empirobot.config import cell_config
     from empirobot.errors import EmpirobotError
     from empirobot.hardware import doctor as dr
 
@@ -101,7 +101,7 @@ def doctor_cmd(
     if salvage and data is None:
         raise EmpirobotError("--salvage needs --data DIR (the folder of the damaged database)")
     con = console()
-    config = _load_config(cell) if port is not None or camera_spec is not None else None
+    config = cell_config(cell) if port is not None or camera_spec is not None else None
     arm = None if port is None else _make_arm("ssc32", config, port=port, baud=baud)
     camera = None if camera_spec is None else make_camera(camera_spec, config=config)
     ask = lambda q: con.print(q, end="", soft_wrap=True, markup=False)  # noqa: E731
@@ -128,12 +128,12 @@ def calibrate_cmd(
 ) -> None:
     """Jog each joint to 0 deg and to a second angle (+45 deg where its limits allow); record
     its centre and gain in cell.toml, keeping the file's comments."""
-    from empirobot.config import default_cell_config
+    from empirobot.config import cell_config
     from empirobot.robot.calibration import calibration_session, parse_jog_range
     from empirobot.robot.keys import key_reader
 
     window = parse_jog_range(jog_range)
-    config = _load_config(cell) if cell.exists() else default_cell_config()
+    config = cell_config(cell if cell.exists() else None)
     arm = _make_arm("ssc32", config, port=port, baud=baud)
     with key_reader() as keys:
         calibration_session(arm, config, cell, keys, console(), port=port, jog_range_us=window)
@@ -158,10 +158,10 @@ def twin_cmd(
 ) -> None:
     """A twin of the simulated cell: a fake SSC-32 on a pty drives its arm, an HTTP camera
     renders it. Pass the port and camera it prints to doctor, calibrate, teach and run."""
-    from empirobot.config import CellConfig
+    from empirobot.config import cell_config
     from empirobot.hardware.twin import Twin, twin_session
 
-    config = CellConfig.for_profile("hobby") if cell is None else _load_config(cell)
+    config = cell_config(cell, "hobby")
     with Twin(config, seed=seed, time_scale=time_scale, http_port=http_port) as twin:
         twin_session(twin, console(), sys.stdin, link, rehearse, episodes, teach_n)
 

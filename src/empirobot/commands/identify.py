@@ -58,7 +58,7 @@ def identify(
     min_area: option(int, "--min-area", min=1, help="Drop blobs of fewer pixels.") = 20,
 ) -> None:
     """Find the parts in each image: area, centroid, moments, orientation (eq. 1-6)."""
-    from empirobot.commands._common import FileErrors
+    from empirobot.report.terminal import FileErrors
     from empirobot.report.terminal_nets import frame_report
     from empirobot.vision.files import binary_outputs, look_at
 

@@ -14,7 +14,7 @@ from empirobot.commands._common import (
     option,
     profile_option,
 )
-from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt, dashboard_session
+from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
 
 DATA_HELP = "The robot's data folder (experience.sqlite3, models/)."
 DEFAULT_OUT = Path("empirobot-out")
@@ -57,7 +57,7 @@ def demo(
     from empirobot.learning.experiment import Experiment, ExperimentSettings
     from empirobot.learning.folder import demo_store, ensure_folder
     from empirobot.report.demo_files import write_demo
-    from empirobot.report.terminal import demo_results, progress_display
+    from empirobot.report.terminal import demo_header, demo_results, progress_display
     from empirobot.store import DataFolderLock
 
     t0 = time.perf_counter()
@@ -72,12 +72,7 @@ def demo(
         oracle_teacher=oracle,
     )
     con = console()
-    who = "the perfect teacher" if oracle else "a person-like teacher"
-    engine = "" if config.sim.engine == "simple" else f" on {config.sim.engine}"
-    con.print(
-        f"[bold]empirobot demo[/bold]: the {profile} cell{engine}, seed {seed}, {who};"
-        f" results in {out}/"
-    )
+    con.print(demo_header(config, settings, out))
     bar, tick = progress_display(console(stderr=True))
     with DataFolderLock(out), demo_store(out) as store, bar:
         exp = Experiment(settings, config=config, progress=tick)
@@ -136,6 +131,7 @@ def learn(
     Progress shows the success rate and the grasp error the camera saw before any
     correction.
     """
+    from empirobot.dashboard import attach_if
     from empirobot.learning.folder import MODELS, SimFolder, ensure_folder
     from empirobot.learning.teaching import ReplayTeacher, read_taught_csv
     from empirobot.report.terminal import progress_display
@@ -157,7 +153,8 @@ def learn(
         if folder.seed != seed:
             con.print(f"{data} learned on the cell of seed {folder.seed}: continuing on it")
         robot, store = folder.robot, folder.store
-        with store, dashboard_session(robot, data, dashboard, dashboard_host, dashboard_port):
+        dash = {"data_dir": data, "host": dashboard_host, "port": dashboard_port, "say": con.print}
+        with store, attach_if(dashboard, robot, **dash):
             if not robot.trained:
                 what = f"the {len(examples)} poses of {taught_csv}" if examples else ""
                 con.print(f"a new data folder: teaching {what or f'{taught} poses first'}")

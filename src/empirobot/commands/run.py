@@ -8,8 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from empirobot.commands._common import console, option
-from empirobot.commands.hardware import (
+from empirobot.commands._arm import (
     ArmOpt,
     BaudOpt,
     CameraOpt,
@@ -18,11 +17,10 @@ from empirobot.commands.hardware import (
     PortOpt,
     SimSeedOpt,
     TeachScenesOpt,
-    _is_tty,
-    _load_config,
     _make_arm,
     arm_command,
 )
+from empirobot.commands._common import console, option
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
 
 
@@ -49,7 +47,8 @@ def run_cmd(
     from rich.markup import escape
 
     from empirobot.backends import make_camera, make_cell
-    from empirobot.commands.serve import dashboard_session
+    from empirobot.config import cell_config
+    from empirobot.dashboard import attach_if
     from empirobot.errors import EmpirobotError, RunStopped
     from empirobot.hardware.jog import JogTeacher, TeachingAbandoned
     from empirobot.learning.folder import (
@@ -61,13 +60,13 @@ def run_cmd(
     )
     from empirobot.learning.teaching import SimScenes
     from empirobot.report.terminal import episode_line
-    from empirobot.robot.keys import key_reader
+    from empirobot.robot.keys import is_tty, key_reader
     from empirobot.robot.safety import stopping
     from empirobot.store import DataFolderLock, ExperienceStore
 
     if cell is None and (data / "cell.toml").exists():
         cell = data / "cell.toml"
-    config = _load_config(cell)
+    config = cell_config(cell)
     sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
     arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
     camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
@@ -87,9 +86,10 @@ def run_cmd(
                 con.print(
                     f"continuing from {escape(str(data))}: {len(robot.memory)} memory entries"
                 )
-            dash = dashboard_session(robot, data, dashboard, dashboard_host, dashboard_port, False)
+            at = {"data_dir": data, "host": dashboard_host, "port": dashboard_port}
+            dash = attach_if(dashboard, robot, **at, say=con.print, catch=False)
             with key_reader() as keys, dash:
-                tty = _is_tty(sys.stdin) and con.is_terminal
+                tty = is_tty(sys.stdin) and con.is_terminal
                 show = JogTeacher(robot.arm, keys, con, live=tty) if real else sim.teacher
 
                 def scenes(stream: int, label: str) -> Any:

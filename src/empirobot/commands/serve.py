@@ -1,12 +1,10 @@
 """`empirobot serve --data DIR`: the dashboard of a data folder; and the `--dashboard`
 options that `learn`, `run` and `teach` share (`DashboardOpt`, `DashHostOpt`,
-`DashPortOpt`, with `dashboard_session` to open one around a loop)."""
+`DashPortOpt`, for `empirobot.dashboard.attach_if` around a loop)."""
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
-from typing import Any
 
 from empirobot.commands._common import console, option
 
@@ -22,40 +20,6 @@ DashHostOpt = option(
     " printed URL carries.",
 )
 DashPortOpt = option(int, "--dashboard-port", min=0, max=65535, help="Its port (0: a free one).")
-
-
-def dashboard_session(
-    robot: Any,
-    data: Path | None,
-    on: bool,
-    host: str = "127.0.0.1",
-    port: int = 0,
-    catch: bool = True,
-) -> contextlib.AbstractContextManager[Any]:
-    """`empirobot.dashboard.attach` for a command's ``--dashboard`` (yields None without
-    it). STOP ends the block with a message; ``catch`` False: RunStopped then goes on to
-    the command."""
-    if not on:
-        return contextlib.nullcontext()
-    from empirobot.dashboard import attach
-
-    con = console()
-    title = f"empirobot: {data}"
-    return attach(
-        robot, data_dir=data, host=host, port=port, title=title, say=con.print, catch=catch
-    )
-
-
-def camera_session(
-    camera: Any, arm: Any, on: bool, host: str = "127.0.0.1", port: int = 0
-) -> contextlib.AbstractContextManager[Any]:
-    """`empirobot.dashboard.watch_camera` for `teach --dashboard` (yields None without it):
-    use the yielded ``dash.arm`` and ``dash.camera`` inside."""
-    if not on:
-        return contextlib.nullcontext()
-    from empirobot.dashboard import watch_camera
-
-    return watch_camera(camera, arm, host=host, port=port, say=console().print)
 
 
 def serve(

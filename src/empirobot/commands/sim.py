@@ -24,13 +24,6 @@ from empirobot.commands._common import (
     seed_option,
 )
 
-
-def _config(path: Path | None):  # -> CellConfig
-    from empirobot.config import default_cell_config, load_cell_config
-
-    return default_cell_config() if path is None else load_cell_config(path)
-
-
 GROUP = "sim"
 GROUP_HELP = "The simulated cell: camera snapshots and taught examples."
 
@@ -54,12 +47,13 @@ def snapshot(
     ) = "simple",
 ) -> None:
     """Write one camera frame of a simulated scene as an image."""
+    from empirobot.config import cell_config
     from empirobot.modelfile import check_output_path
     from empirobot.sim.engines import snapshot as frame_of
     from empirobot.vision.image_io import IMAGE_SUFFIXES, write_image
 
     check_output_path(out, suffixes=IMAGE_SUFFIXES, inputs=(config,), option="--out")
-    frame = frame_of(_config(config), seed, engine=cell_engine, pose=pose, with_c=with_c)
+    frame = frame_of(cell_config(config), seed, engine=cell_engine, pose=pose, with_c=with_c)
     write_image(out, frame)
     console().print(f"wrote {out} (seed {seed}, arm {pose})")
 
@@ -95,13 +89,13 @@ def teach(
     """Write taught examples: the features the robot saw, the teacher's joints, where the
     gripper's marker was, and the robot's camera test of each taught assembly (the taught
     pose CSV that `learn --taught-csv` and `bpnet train` read)."""
-    from empirobot.config import CellConfig
+    from empirobot.config import cell_config
     from empirobot.learning.folder import teach_on_sim
     from empirobot.learning.teaching import write_taught_csv
     from empirobot.modelfile import check_output_path
 
     check_output_path(out, suffixes=(".csv",), inputs=(config,), option="--out")
-    cfg = _config(config) if config is not None else CellConfig.for_profile(profile)
+    cfg = cell_config(config, profile)
     taught = teach_on_sim(cfg, seed, poses, oracle)
     write_taught_csv(out, taught)
     ok = sum(e.assembled for e in taught)

@@ -29,7 +29,17 @@ from empirobot.dashboard.controls import Controls, GuardedArm, arm_stopper
 from empirobot.dashboard.hub import Hub
 from empirobot.errors import RunStopped
 
-__all__ = ["Controls", "Dashboard", "GuardedArm", "Hub", "attach", "watch_camera", "watch_folder"]
+__all__ = [
+    "Controls",
+    "Dashboard",
+    "GuardedArm",
+    "Hub",
+    "attach",
+    "attach_if",
+    "watch_camera",
+    "watch_camera_if",
+    "watch_folder",
+]
 
 
 class Dashboard:
@@ -264,3 +274,19 @@ def watch_camera(
         if thread.is_alive():
             thread.join(timeout=5.0)
         dash.close(state, message)
+
+
+def attach_if(on: bool, robot: Any, **kw: Any) -> contextlib.AbstractContextManager[Any]:
+    """`attach` for a command's ``--dashboard`` (without it, a block that yields None); the
+    page's title names the data folder (``data_dir``)."""
+    if not on:
+        return contextlib.nullcontext()
+    return attach(robot, title=f"empirobot: {kw.get('data_dir')}", **kw)
+
+
+def watch_camera_if(
+    on: bool, camera: Any, arm: Any, **kw: Any
+) -> contextlib.AbstractContextManager[Any]:
+    """`watch_camera` for `teach --dashboard` (without it, a block that yields None): use
+    the yielded ``dash.arm`` and ``dash.camera`` inside."""
+    return watch_camera(camera, arm, **kw) if on else contextlib.nullcontext()

@@ -7,15 +7,16 @@ The commands only print what these return; the numbers come typed from
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypeVar
 
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from empirobot.errors import EmpirobotError
 from empirobot.learning.results import ExperimentResults
 from empirobot.report.robot_report import (
     comparison_table,
@@ -35,6 +36,7 @@ STEP_WORDS = {
     "closed loop": "closed-loop scenes",
 }
 
+T = TypeVar("T")
 Tick = Callable[..., None]  # tick(what, i, n, info="")
 
 
@@ -161,6 +163,17 @@ def targets_table(results: ExperimentResults) -> Table:
     return tt
 
 
+def demo_header(config: Any, settings: Any, out: Any) -> str:
+    """The demo's first line (rich markup): the cell, its engine, the seed, the teacher and
+    the results' folder."""
+    who = "the perfect teacher" if settings.oracle_teacher else "a person-like teacher"
+    engine = "" if config.sim.engine == "simple" else f" on {config.sim.engine}"
+    return (
+        f"[bold]empirobot demo[/bold]: the {config.sim.profile} cell{engine}, seed"
+        f" {settings.seed}, {who}; results in {out}/"
+    )
+
+
 def demo_results(exp: Any) -> list[Any]:
     """What `empirobot demo` prints after its run, in order: Table 3, Tables 4-5, the
     unseen-scene comparison and the targets, each fitting 80 columns."""
@@ -203,3 +216,37 @@ def episode_line(i: int, result: Any) -> str:
 
     verdict = "[green]A on B[/]" if result.success else f"[red]failed[/] ({escape(result.note)})"
     return f"episode {i}: {verdict}; {phase('grasp', result.grasp)}; {phase('place', result.place)}"
+
+
+class FileErrors:
+    """The bad files of a command that goes through many (identify, art1 classify): each
+    error is printed on stderr as one line naming its file and the command goes on with the
+    others; `finish` then ends it with exit status 1 ("N of M file(s) failed") if any
+    failed."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.failed = 0
+        self.err = Console(stderr=True, highlight=False)
+
+    def read(self, func: Callable[..., T], *args: Any, **kwargs: Any) -> T | None:
+        """``func(*args, **kwargs)``, or None once its EmpirobotError is printed."""
+        try:
+            return func(*args, **kwargs)
+        except EmpirobotError as exc:
+            self.failed += 1
+            self.err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
+            return None
+
+    def each(self, func: Callable[..., T], paths: Iterable[Any], *args: Any) -> Iterator[T]:
+        """``func(path, *args)`` for each path in turn, the failed ones left out (`read`)."""
+        for path in paths:
+            result = self.read(func, path, *args)
+            if result is not None:
+                yield result
+
+    def finish(self) -> None:
+        """Exit 1, after saying how many files failed, if any did."""
+        if self.failed:
+            self.err.print(f"{self.failed} of {self.total} file(s) failed")
+            raise SystemExit(1)
