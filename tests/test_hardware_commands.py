@@ -195,6 +195,7 @@ def test_teach_csv_trains_a_net_and_is_no_sim_scene(
     assert result.exit_code == 1
     assert "was taught on a real arm (empirobot teach)" in _text(result)
     assert "Traceback" not in result.output
+    assert not (tmp_path / "d").exists()  # refused before anything was written
 
 
 def test_teach_refusals_are_messages(hardware_app, board, frames, tmp_path: Path) -> None:

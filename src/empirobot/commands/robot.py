@@ -137,14 +137,15 @@ def learn(
     from empirobot.report.terminal import progress_display
     from empirobot.store import DataFolderLock
 
-    ensure_folder(data, "--data")
     con = console()
     examples = read_taught_csv(taught_csv) if taught_csv is not None else None
     if examples is not None and not (data / MODELS).exists():
+        ReplayTeacher(examples).scene_seeds()  # simulated scenes, or refused before any write
         taught_on = ReplayTeacher(examples).cell_seed()
         if taught_on != seed:
             con.print(f"the cell of seed {taught_on}, where {taught_csv} was taught")
             seed = taught_on
+    ensure_folder(data, "--data")
     with DataFolderLock(data) as lock:
         if lock.previous:
             con.print(f"taking over the folder from {lock.previous.describe()}")
