@@ -311,7 +311,7 @@ CASES: dict[str, Case] = {
     "bpnet train missing": C("bpnet train {missing}", "no such file"),
     "bpnet train empty": C("bpnet train {csv_empty}", "empty"),
     "bpnet train folder": C("bpnet train {dir}", "is a folder"),
-    "bpnet train binary": C("bpnet train {csv_binary}", "cannot read it as csv"),
+    "bpnet train binary": C("bpnet train {csv_binary}", "not a text file"),
     "bpnet train 1e308": C("bpnet train {csv_1e308}", "outside"),
     "bpnet train nan cell": C("bpnet train {csv_nan}", "not finite"),
     "bpnet train word cell": C("bpnet train {csv_word}", "not a number"),

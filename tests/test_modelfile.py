@@ -175,3 +175,28 @@ def test_check_output_path_refuses_inputs_by_any_name(tmp_path: Path) -> None:
     with pytest.raises(OutputError, match=r"extension '\.CSVX'"):
         check_output_path(tmp_path / "o.CSVX", suffixes=(".csv",))
     assert check_output_path(tmp_path / "o.CSV", suffixes=(".csv",), inputs=(src, None))
+
+
+def test_text_inputs_are_checked_before_they_are_read(tmp_path) -> None:
+    import pytest
+
+    from empirobot.config import ConfigError
+    from empirobot.errors import EmpirobotError
+    from empirobot.modelfile import read_text_input
+
+    ok = tmp_path / "ok.csv"
+    ok.write_bytes("\ufeffa,b\n1,2\n".encode())
+    assert read_text_input(ok, "a CSV file") == "a,b\n1,2\n"  # the BOM dropped
+    cases = {
+        tmp_path: "is a folder, not a CSV file",
+        tmp_path / "missing.csv": "no such file",
+        ok: "above the limit of 4 for a CSV file",
+    }
+    for path, words in cases.items():
+        with pytest.raises(EmpirobotError, match=words):
+            read_text_input(path, "a CSV file", max_bytes=4 if path == ok else 10**6)
+    for i, raw in enumerate((b"\xff\xfe\x81", b"a,b\n\x00\x01")):  # undecodable; NUL bytes
+        bad = tmp_path / f"bad{i}.toml"
+        bad.write_bytes(raw)
+        with pytest.raises(ConfigError, match="not a text file"):
+            read_text_input(bad, "a cell.toml", error=ConfigError)

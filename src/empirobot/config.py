@@ -589,24 +589,10 @@ def cell_config(path: str | Path | None, profile: str | None = None) -> CellConf
 
 def load_cell_config(path: str | Path) -> CellConfig:
     """Read and validate a complete `cell.toml`; one ConfigError names the file and field."""
+    from empirobot.modelfile import read_text_input
+
     path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f"{path}: is a folder, not a cell.toml file")
-    if not path.exists():
-        raise ConfigError(f"{path}: no such file")
-    try:
-        size = path.stat().st_size
-        if size > MAX_CONFIG_BYTES:
-            raise ConfigError(f"{path}: {size:,} bytes, too large for a cell.toml")
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text file (a cell.toml is UTF-8 TOML)") from None
-    if "\x00" in text:
-        raise ConfigError(f"{path}: not a text file (a cell.toml is UTF-8 TOML)")
+    text = read_text_input(path, "a cell.toml", MAX_CONFIG_BYTES, ConfigError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

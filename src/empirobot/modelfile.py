@@ -25,6 +25,40 @@ from empirobot.errors import EmpirobotError, ModelFileError
 HEADER_KEY = "__header__"
 
 
+MAX_TEXT_BYTES = 200 * 2**20
+"""The largest text input read (a CSV of taught poses or features, a cell.toml is less)."""
+
+
+def read_text_input(
+    path: str | Path,
+    what: str,
+    max_bytes: int = MAX_TEXT_BYTES,
+    error: type[EmpirobotError] = EmpirobotError,
+) -> str:
+    """The text of the input file ``path`` (UTF-8, a BOM allowed), or one ``error`` naming
+    the file: a folder, missing, above ``max_bytes``, unreadable, or not text (undecodable,
+    or holding NUL bytes). ``what`` names the kind of file in the message ("a CSV file")."""
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{path}: is a folder, not {what}")
+    if not path.is_file():
+        raise error(f"{path}: no such file")
+    try:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise error(f"{path}: {size:,} bytes, above the limit of {max_bytes:,} for {what}")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = "\x00"
+    if "\x00" in text:
+        raise error(f"{path}: not a text file ({what} is UTF-8 text)")
+    return text
+
+
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
     h = hashlib.sha256()
     for name in sorted(arrays):

@@ -125,12 +125,9 @@ def write_taught_csv(path: str | Path, examples: list[TaughtExample]) -> Path:
 
 
 def _text(path: Path) -> str:
-    if path.is_dir():
-        raise EmpirobotError(f"{path}: is a folder, not a taught-pose CSV")
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise EmpirobotError(f"{path}: not a text CSV file") from None
+    from empirobot.modelfile import read_text_input
+
+    return read_text_input(path, "a taught-pose CSV")
 
 
 def _parse(path: Path, text: str, required: tuple[str, ...]) -> tuple[list[str], list[Any]]:
@@ -183,8 +180,6 @@ def read_taught_csv(path: str | Path) -> list[TaughtExample]:
     empty or left out). One EmpirobotError names the file, the row and the column that is
     wrong."""
     path = Path(path)
-    if not path.exists():
-        raise EmpirobotError(f"{path}: no such file")
     _, out = _parse(path, _text(path), REQUIRED)
     if not out:
         raise EmpirobotError(f"{path}: no taught poses in it")

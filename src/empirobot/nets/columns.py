@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from empirobot.errors import EmpirobotError
-from empirobot.modelfile import atomic_write_text
+from empirobot.modelfile import atomic_write_text, read_text_input
 
 MAX_CSV_BYTES = 200 * 2**20
 MAX_CSV_VALUE = 1e9
@@ -42,19 +42,10 @@ def split_names(text: str, what: str) -> list[str]:
 
 def _read_rows(path: Path) -> list[list[str]]:
     """The non-blank rows of a CSV file (UTF-8, a BOM allowed), size-checked."""
-    if path.is_dir():
-        raise EmpirobotError(f"{path}: is a folder, not a CSV file")
-    if not path.is_file():
-        raise EmpirobotError(f"{path}: no such file")
+    text = read_text_input(path, "a CSV file", MAX_CSV_BYTES)
     try:
-        size = path.stat().st_size
-        if size > MAX_CSV_BYTES:
-            raise EmpirobotError(
-                f"{path}: {size:,} bytes, above the CSV limit of {MAX_CSV_BYTES:,} bytes"
-            )
-        with path.open(newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
         raise EmpirobotError(f"{path}: cannot read it as CSV ({exc})") from None
     return [r for r in rows if any(c.strip() for c in r)]
 
