@@ -4,7 +4,6 @@ import csv
 import os
 import re
 import shutil
-import time
 from pathlib import Path
 
 import cv2
@@ -16,6 +15,7 @@ from empirobot.config import load_cell_config
 from empirobot.hardware import jog
 from empirobot.robot.ssc32_emulator import FakeSSC32
 from empirobot.robot.webcam import ImageFolderCamera
+from waiting import eventually
 
 pytest.importorskip("serial")
 
@@ -37,16 +37,6 @@ def frames(tmp_path: Path) -> Path:
     for i in range(3):
         shutil.copy(SAMPLE, folder / f"frame_{i:02d}.png")
     return folder
-
-
-def _eventually(cond, timeout: float = 2.0) -> bool:
-    """The pty is served by a thread: wait until it has handled what was sent."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
 
 
 def _text(result) -> str:
@@ -241,7 +231,7 @@ def test_teach_dead_board_is_a_clear_error(hardware_app, frames, tmp_path: Path)
         path = dead.serve_pty()
         args = ["teach", "--arm", "ssc32", "--port", path, "--camera", str(frames)]
         result = runner.invoke(hardware_app, [*args, "--out", str(tmp_path / "t.csv")], input="q\n")
-        assert _eventually(lambda: "STOP 4" in dead.lines)
+        assert eventually(lambda: "STOP 4" in dead.lines)
     assert result.exit_code == 1
     assert "did not answer the version query" in _text(result)
 
@@ -263,7 +253,7 @@ def test_ctrl_c_in_teach_stops_the_arm(hardware_app, board, frames, tmp_path, mo
     )
     assert result.exit_code == 130
     assert "interrupted" in _text(result)
-    assert _eventually(lambda: board.lines[-5:] == [f"STOP {c}" for c in (0, 1, 2, 3, 4)])
+    assert eventually(lambda: board.lines[-5:] == [f"STOP {c}" for c in (0, 1, 2, 3, 4)])
 
 
 def test_doctor_all_good(hardware_app, board, frames) -> None:
@@ -329,7 +319,7 @@ def test_calibrate_quit_leaves_cell_untouched(hardware_app, board, tmp_path: Pat
     assert result.exit_code == 1
     assert "calibration abandoned" in _text(result)
     assert not cell.exists()
-    assert _eventually(lambda: board.stops[-5:] == [0, 1, 2, 3, 4])
+    assert eventually(lambda: board.stops[-5:] == [0, 1, 2, 3, 4])
 
 
 def test_jog_teacher_is_a_teacher(board) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from empirobot.config import default_cell_config
+from waiting import eventually
 
 pytest.importorskip("serial")
 
@@ -27,15 +28,6 @@ def _narrow_base():
     return replace(cfg, arm=replace(cfg.arm, limits_deg=lim, home_deg=(0.0, -10.0, -20.0, 0.0)))
 
 
-def _eventually(cond, timeout: float = 3.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
-
-
 def test_move_pulses_keeps_to_the_limits() -> None:
     cfg = _narrow_base()
     with FakeSSC32(time_scale=0.02) as board:
@@ -47,7 +39,7 @@ def test_move_pulses_keeps_to_the_limits() -> None:
             for pulses in ({0: 611}, {0: 1834}, {0: 1500, 1: 2600}, {7: 1500}, {4: 2300}):
                 with pytest.raises((SSC32LimitError, ValueError)):
                     arm.move_pulses(pulses, seconds=0.1)
-            assert _eventually(lambda: len(board.lines) >= sent)
+            assert eventually(lambda: len(board.lines) >= sent)
             assert board.lines[sent:] == []  # refused before anything was sent
             arm.move_pulses({0: 1833}, seconds=0.1)  # the window's edge is allowed
             arm.move_pulses({0: 2000}, seconds=0.1, windows={0: (900, 2100)})  # confirmed
@@ -123,8 +115,8 @@ def test_signals_stop_the_arm_like_ctrl_c(signame: str, tmp_path: Path) -> None:
     with FakeSSC32(time_scale=1.0) as board:
         port = board.serve_pty()
         proc = _cli(["calibrate", "--port", port, "--cell", str(tmp_path / "cell.toml")])
-        assert _eventually(lambda: any("P" in ln for ln in board.lines), timeout=20)
-        assert _eventually(lambda: board.moving(), timeout=5)  # a move is under way
+        assert eventually(lambda: any("P" in ln for ln in board.lines), timeout=20)
+        assert eventually(lambda: board.moving(), timeout=5)  # a move is under way
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=20)
         assert proc.returncode == 128 + sig, (out, err)
