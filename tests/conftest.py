@@ -30,5 +30,5 @@ def hardware_app():  # -> typer.Typer with only the hardware commands (teach, ru
     from empirobot.commands import register_all
 
     app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    register_all(app, only=("hardware", "run"))
+    register_all(app, only=("hardware",))
     return app

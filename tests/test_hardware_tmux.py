@@ -20,7 +20,7 @@ SAMPLE = Path(__file__).resolve().parents[1] / "src" / "empirobot" / "data" / "s
 RUNNER = """import sys, typer
 from empirobot.commands import register_all
 app = typer.Typer(add_completion=False)
-register_all(app, only=("hardware", "run"))
+register_all(app, only=("hardware",))
 app(sys.argv[1:], prog_name="empirobot")
 """
 

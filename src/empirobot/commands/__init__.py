@@ -23,7 +23,7 @@ import typer
 
 from empirobot.commands._common import user_errors
 
-MODULES: tuple[str, ...] = ("identify", "hardware", "run", "bpnet", "sim", "art1", "robot", "serve")
+MODULES: tuple[str, ...] = ("identify", "hardware", "bpnet", "sim", "art1", "robot", "serve")
 
 
 def register_module(app: typer.Typer, module: ModuleType) -> None:

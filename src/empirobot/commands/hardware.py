@@ -1,32 +1,87 @@
-"""`empirobot teach`, `doctor`, `calibrate` and `twin`: a person with a real arm (or the
-simulated one, or the twin). Parse the options (commands._arm), call empirobot.hardware
-(teach_session, doctor, twin) and empirobot.robot.calibration, print. Keys come from the
-terminal one at a time, or from scripted lines when stdin is not a terminal.
+"""The arm commands: `empirobot teach`, `doctor`, `calibrate`, `run` and `twin`, for a
+person with a real arm (or the simulated one, or the twin). Parse the options (shared
+below), call empirobot.hardware (teach_session, doctor, twin), empirobot.robot.calibration
+and the learning robot's session (empirobot.learning.folder), print. Keys come from the
+terminal one at a time, or from scripted lines when stdin is not a terminal. `arm_command`
+runs each with Ctrl-C, SIGTERM and SIGHUP sending STOP to the arm's channels before it
+exits (empirobot.robot.safety); bad option values are one clear line.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from functools import wraps
 from pathlib import Path
+from typing import Any, TypeVar
 
 import typer
 
-from empirobot.commands._arm import (
-    ArmOpt,
-    BaudOpt,
-    CameraOpt,
-    CellOpt,
-    PortOpt,
-    RehearseEpisodesOpt,
-    SimSeedOpt,
-    TeachScenesOpt,
-    TimeScaleOpt,
-    TwinSeedOpt,
-    _make_arm,
-    arm_command,
+from empirobot.commands._common import (
+    console,
+    count_option,
+    finite_option,
+    option,
+    seed_option,
+    user_errors,
 )
-from empirobot.commands._common import console, option
 from empirobot.commands.serve import DashboardOpt, DashHostOpt, DashPortOpt
+
+PortOpt = option(str | None, "--port", help="SSC-32 serial port, e.g. /dev/ttyUSB0 or COM3")
+CellOpt = option(Path | None, "--cell", help="cell.toml (default: the built-in cell)")
+BaudOpt = option(int, "--baud", help="SSC-32 baud rate: 2400/9600/38400/115200")
+ArmOpt = option(str, "--arm", help="sim or ssc32")
+SimSeedOpt = seed_option("scene seed of the simulated cell, 0..2147483647")
+TwinSeedOpt = seed_option("the twin's hidden truth and scenes, 0..2147483647")
+TimeScaleOpt = finite_option(
+    "--time-scale",
+    "multiplies the board's move times (0.1: 10x faster)",
+    min=0.0,
+    max=100.0,
+    min_open=True,
+)
+EpisodesOpt = count_option("--episodes", "episodes to run", min=0, max=100_000)
+RehearseEpisodesOpt = count_option("--episodes", "with --rehearse: episodes", min=0, max=10_000)
+TeachScenesOpt = count_option("--teach", "scenes to teach first", min=0, max=1000)
+CameraOpt = option(
+    str,
+    "--camera",
+    help="sim, a device index (0), a folder of images / a video (looped), or an image URL",
+)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def arm_command(func: F) -> F:
+    """user_errors, and SIGTERM / SIGHUP handled like Ctrl-C (the arm is stopped on the way
+    out); a signal ends the command with one line and status 128 + its number."""
+
+    @wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from empirobot.robot.safety import SignalStop, stop_signals
+
+        try:
+            with stop_signals():
+                return func(*args, **kwargs)
+        except SignalStop as exc:
+            typer.echo(f"stopped by {exc.name}: the arm was sent STOP", err=True)
+            raise typer.Exit(128 + exc.signum) from None
+
+    return user_errors(wrapper)  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------- shared
+
+
+def _make_arm(kind: str, config: Any, **kw: Any) -> Any:
+    """make_arm with bad option values (--arm, --baud) as one clear user error."""
+    from empirobot.backends import make_arm
+    from empirobot.errors import EmpirobotError
+
+    try:
+        return make_arm(kind, config, **kw)
+    except (ValueError, TypeError) as exc:
+        raise EmpirobotError(f"--arm {kind}: {exc}") from None
 
 
 def teach_cmd(
@@ -166,10 +221,117 @@ def twin_cmd(
         twin_session(twin, console(), sys.stdin, link, rehearse, episodes, teach_n)
 
 
+def run_cmd(
+    arm_kind: ArmOpt = "sim",
+    port: PortOpt = None,
+    camera_spec: CameraOpt = "sim",
+    episodes: EpisodesOpt = 10,
+    teacher: option(
+        bool, "--teacher", help="a teacher shows the pose after a failed phase (a person: keys)"
+    ) = False,
+    teach_n: TeachScenesOpt = 6,
+    cell: CellOpt = None,
+    data: option(Path, "--data", help="the robot's data folder (continued from)") = Path(
+        "empirobot-data"
+    ),
+    baud: BaudOpt = 9600,
+    seed: SimSeedOpt = 0,
+    dashboard: DashboardOpt = False,
+    dashboard_host: DashHostOpt = "127.0.0.1",
+    dashboard_port: DashPortOpt = 0,
+) -> None:
+    """The learning robot: episodes of see, grasp A, place on B, test, learn."""
+    from rich.markup import escape
+
+    from empirobot.backends import make_camera, make_cell
+    from empirobot.config import cell_config
+    from empirobot.dashboard import attach_if
+    from empirobot.errors import EmpirobotError, RunStopped
+    from empirobot.hardware.jog import JogTeacher, TeachingAbandoned
+    from empirobot.learning.folder import (
+        EpisodeTally,
+        arm_session,
+        ensure_folder,
+        open_robot,
+        person_scenes,
+    )
+    from empirobot.learning.teaching import SimScenes
+    from empirobot.report.terminal import episode_line
+    from empirobot.robot.keys import is_tty, key_reader
+    from empirobot.robot.safety import stopping
+    from empirobot.store import DataFolderLock, ExperienceStore
+
+    if cell is None and (data / "cell.toml").exists():
+        cell = data / "cell.toml"
+    config = cell_config(cell)
+    sim = make_cell(config, seed=seed) if "sim" in (arm_kind, camera_spec) else None
+    arm = _make_arm(arm_kind, config, port=port, cell=sim, baud=baud)
+    camera = make_camera(camera_spec, cell=sim, config=config, loop=True)
+    real = arm_kind != "sim"
+    con = console()
+    tally = EpisodeTally()
+    try:
+        ensure_folder(data, "--data")
+        with (
+            stopping(arm),
+            DataFolderLock(data),
+            ExperienceStore(data / "experience.sqlite3") as store,
+        ):
+            getattr(arm, "open", lambda: None)()
+            robot = open_robot(arm, camera, config, data, store)
+            if robot.trained:
+                con.print(
+                    f"continuing from {escape(str(data))}: {len(robot.memory)} memory entries"
+                )
+            at = {"data_dir": data, "host": dashboard_host, "port": dashboard_port}
+            dash = attach_if(dashboard, robot, **at, say=con.print, catch=False)
+            with key_reader() as keys, dash:
+                tty = is_tty(sys.stdin) and con.is_terminal
+                show = JogTeacher(robot.arm, keys, con, live=tty) if real else sim.teacher
+
+                def scenes(stream: int, label: str) -> Any:
+                    if real:
+                        return person_scenes(keys, con.print, label)
+                    return SimScenes(sim, seed, stream=stream)
+
+                if not robot.trained and real and not teacher:
+                    raise EmpirobotError(
+                        f"nothing learned yet in {data}: run with --teacher to show "
+                        f"{teach_n} scenes first"
+                    )
+                runs = arm_session(
+                    robot,
+                    show,
+                    scenes,
+                    teach_n=teach_n,
+                    episodes=episodes,
+                    correct=teacher,
+                    say=con.print,
+                )
+                for result in runs:
+                    tally.add(result, robot.px_per_mm())
+                    con.print(episode_line(tally.done, result), soft_wrap=True)
+            robot.save(data)
+            arm.home()
+    except TeachingAbandoned as exc:
+        raise EmpirobotError(str(exc)) from None
+    except RunStopped:  # STOP on the dashboard: the arm was stopped where it was
+        con.print(f"{tally.successes}/{tally.done} assemblies succeeded before STOP")
+        return
+    finally:
+        arm.close()
+        camera.close()
+    con.print(
+        f"{tally.successes}/{tally.done} assemblies succeeded; what was learned is in"
+        f" {escape(str(data))}"
+    )
+
+
 GROUP = None
 COMMANDS = {
     "teach": arm_command(teach_cmd),
     "doctor": arm_command(doctor_cmd),
     "calibrate": arm_command(calibrate_cmd),
+    "run": arm_command(run_cmd),
     "twin": arm_command(twin_cmd),
 }

@@ -1,5 +1,5 @@
 """`empirobot demo`, `learn` and `report`: the learning robot on the simulated cell (its
-runs on a real arm are `empirobot run`, in `empirobot.commands.run`)."""
+runs on a real arm are `empirobot run`, in `empirobot.commands.hardware`)."""
 
 from __future__ import annotations
 
